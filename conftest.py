@@ -1,0 +1,37 @@
+"""Workspace-wide pytest set-up: one private ROS domain per test session, localhost discovery.
+
+The domain is claimed (see airspring_integrator.isolation) before any test imports rclpy, so two
+`make test` runs at once on one machine never see each other.
+"""
+
+import os
+
+import pytest
+
+_claim = None
+
+
+def pytest_configure(config):
+    global _claim
+    from airspring_integrator.isolation import claim_domain
+
+    _claim = claim_domain()
+    os.environ['ROS_DOMAIN_ID'] = str(_claim.domain_id)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+
+
+def pytest_report_header(config):
+    return f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID")} (claimed for this session), ' \
+           f'discovery LOCALHOST'
+
+
+def pytest_unconfigure(config):
+    if _claim is not None:
+        _claim.release()
+
+
+@pytest.fixture
+def domain_claim():
+    """The session's claimed domain."""
+    return _claim

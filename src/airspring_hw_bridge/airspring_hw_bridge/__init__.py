@@ -1,0 +1,1 @@
+"""Hardware bridge: airspring rig interfaces backed by real devices."""

@@ -1,0 +1,1 @@
+"""Time integration of the virtual suspension and the airspring command line."""

@@ -1,0 +1,117 @@
+"""The parameters of a pseudo-dynamic test, case files, and `--set KEY=VALUE` (no ROS).
+
+The same names are the `airspring --set` keys, the keys of the case files and the ROS parameters
+of the nodes. Case files are ROS parameter files (`/**: ros__parameters: {...}`), so every node
+also runs standalone with `--ros-args --params-file case.yaml`.
+"""
+
+import importlib.resources
+import pathlib
+from typing import Mapping, Sequence
+
+import yaml
+
+from airspring_integrator.loads import LOAD_CASES
+from airspring_rig_sim.parameters import Param, SPRING_PARAMETERS, resolve, table_by_name
+
+TEST_PARAMETERS = (
+    Param('case', '', '', 'name of the test case'),
+    Param('mass', 50.0, 'kg', 'virtual mass M', low=1e-9),
+    Param('damping', 0.0, 'N s/m', 'virtual viscous damping C', low=0.0),
+    Param('load', 'step', '', 'load case', choices=tuple(LOAD_CASES)),
+    Param('force', 10000.0, 'N', 'step/ramp force or sine amplitude, compression positive',
+          low=-1e7, high=1e7),
+    Param('rise_time', 0.01, 's', 'rise time of the ramp load', low=1e-9),
+    Param('frequency', 1.0, 'Hz', 'frequency of the sine load', low=1e-9),
+    Param('profile', '', '', 'CSV of a force profile (time_s, force_N) or a base excitation '
+          '(time_s, displacement_m)'),
+    Param('base_form', 'relative', '', 'equivalent force of a base excitation',
+          choices=('relative', 'absolute')),
+    Param('t0', 0.0, 's', 'time at which the load starts', low=0.0),
+    Param('dt', 0.001, 's', 'integration time step', low=1e-9, high=10.0),
+    Param('duration', 0.2, 's', 'simulated duration of the test', low=1e-9, high=1e6),
+    Param('u0', 0.0, 'm', 'initial stroke (static equilibrium), compression positive'),
+    Param('stiffness_source', 'model', '', 'tangent stiffness for the Newmark predictor: the '
+          'spring model or measured increments (Eq. 22)', choices=('model', 'measured')),
+    Param('k_initial', 0.0, 'N/m', 'tangent stiffness of the first step; 0 = model at u0',
+          low=0.0),
+    Param('k_min_increment', 1e-6, 'm', 'Eq. 22 guard: smallest stroke increment used',
+          low=0.0),
+    Param('k_max_ratio', 10.0, '1', 'Eq. 22 guard: largest ratio between successive tangents',
+          low=1.0),
+    Param('curve_stroke', 0.05, 'm', 'largest stroke of the static force-stroke curve', low=0.0),
+    Param('curve_increment', 0.005, 'm', 'stroke increment of the static curve', low=1e-9),
+)
+
+PARAMETERS = table_by_name(SPRING_PARAMETERS, TEST_PARAMETERS)
+
+
+class CaseError(ValueError):
+    """A case that cannot be found or read."""
+
+
+def case_dir() -> pathlib.Path:
+    """Directory of the installed case files."""
+    return pathlib.Path(str(importlib.resources.files('airspring_integrator') / 'cases'))
+
+
+def case_names() -> list:
+    return sorted(p.stem for p in case_dir().glob('*.yaml'))
+
+
+def case_path(name: str) -> pathlib.Path:
+    """Path of case `name` (an installed case, or a path to a YAML file)."""
+    path = pathlib.Path(name)
+    if path.suffix in ('.yaml', '.yml'):
+        if not path.is_file():
+            raise CaseError(f'case file {name} does not exist')
+        return path
+    path = case_dir() / f'{name}.yaml'
+    if not path.is_file():
+        raise CaseError(f'unknown case {name!r} (known: {", ".join(case_names())})')
+    return path
+
+
+def read_case(name: str) -> dict:
+    """The parameter values of a case file (its `/**` or first node's ros__parameters)."""
+    path = case_path(name)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise CaseError(f'case file {path} is not valid YAML: {exc}'.splitlines()[0]) from None
+    if not isinstance(data, dict) or not data:
+        raise CaseError(f'case file {path} holds no ROS parameters')
+    section = data.get('/**', next(iter(data.values())))
+    if not isinstance(section, dict) or not isinstance(section.get('ros__parameters'), dict):
+        raise CaseError(f'case file {path} has no ros__parameters section')
+    values = dict(section['ros__parameters'])
+    values.setdefault('case', path.stem)
+    return values
+
+
+def parse_sets(items: Sequence[str]) -> dict:
+    """`KEY=VALUE` strings -> typed values, checked against the parameter table."""
+    out = {}
+    for item in items:
+        if '=' not in item or not item.split('=', 1)[0].strip():
+            raise ValueError(f'--set expects KEY=VALUE, got {item!r}')
+        key, text = (s.strip() for s in item.split('=', 1))
+        if key not in PARAMETERS:
+            raise ValueError(f'unknown parameter {key!r} in --set (known: '
+                             f'{", ".join(sorted(PARAMETERS))})')
+        out[key] = PARAMETERS[key].parse(text)
+    return out
+
+
+def test_parameters(case: str = None, sets: Sequence[str] = (),
+                    extra: Mapping = None) -> dict:
+    """Every test parameter: defaults <- case file <- `--set` items <- `extra`, all checked."""
+    values = read_case(case) if case else {}
+    values.update(parse_sets(sets))
+    values.update(extra or {})
+    return resolve(PARAMETERS, values)
+
+
+def write_case(params: Mapping, path: pathlib.Path) -> None:
+    """Write `params` as a ROS parameter file usable with --params-file."""
+    path.write_text(yaml.safe_dump({'/**': {'ros__parameters': dict(params)}}, sort_keys=True))

@@ -1,0 +1,54 @@
+"""One ROS domain per test run, so concurrent runs on one machine never see each other.
+
+`claim_domain()` takes an exclusive `flock` on /tmp/airspring-domains/<id>.lock for the first free
+id of 1..232 (Fast DDS accepts 0..232; 0 is left to whatever else runs on the machine) and holds it
+for as long as the returned object lives; the lock disappears with the process, even on SIGKILL.
+Discovery is restricted to localhost unless the caller asks otherwise.
+"""
+
+import fcntl
+import os
+import pathlib
+from dataclasses import dataclass
+from typing import Optional
+
+LOCK_DIR = pathlib.Path(os.environ.get('AIRSPRING_DOMAIN_LOCK_DIR', '/tmp/airspring-domains'))
+FIRST_DOMAIN = 1
+LAST_DOMAIN = 232
+
+
+@dataclass
+class DomainClaim:
+    """A claimed ROS domain id; keep the object alive while the domain is in use."""
+
+    domain_id: int
+    _fd: int
+
+    def env(self, localhost_only: bool = True, base: Optional[dict] = None) -> dict:
+        """An environment for child processes on this domain."""
+        env = dict(os.environ if base is None else base)
+        env['ROS_DOMAIN_ID'] = str(self.domain_id)
+        if localhost_only:
+            env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        return env
+
+    def release(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+
+
+def claim_domain(start: int = FIRST_DOMAIN) -> DomainClaim:
+    """Claim the first free ROS domain id at or after `start`; RuntimeError when none is free."""
+    LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    for domain in range(start, LAST_DOMAIN + 1):
+        fd = os.open(LOCK_DIR / f'{domain}.lock', os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            continue
+        os.set_inheritable(fd, False)
+        return DomainClaim(domain, fd)
+    raise RuntimeError(f'no free ROS domain id in {start}..{LAST_DOMAIN} '
+                       f'(locks in {LOCK_DIR})')

@@ -1,0 +1,701 @@
+'''Newmark constant-average-acceleration integration of the SDOF suspension (no ROS).
+
+Equation of motion (De Melo et al. 2018, Eq. 23), SI units, compression positive::
+
+    M a + C v + R(u) = F(t)
+
+``u`` is the spring compression stroke [m], ``R`` the restoring force of the spring [N]
+(from a model or measured by the rig's load cell), ``F`` the external or equivalent force [N].
+
+The step is written in incremental form with the tangent stiffness ``K`` of the step
+(``R_{n+1} ~ R_n + K (u_{n+1} - u_n)``, Eq. 25) and beta = 1/4, gamma = 1/2::
+
+    (M + dt/2 C + dt^2/4 K) a_{n+1} = F_{n+1} - R_n - (C + dt K) v_n - (dt/2 C + dt^2/4 K) a_n
+
+This is the corrected Eq. 27 (derivation in docs/newmark-derivation.md). The step is split
+for the pseudo-dynamic test: :meth:`NewmarkStepper.propose` returns the displacement command
+``u_{n+1}``; the rig imposes it and measures ``R_{n+1}``; :meth:`NewmarkStepper.commit`
+then recomputes ``a_{n+1}`` so that equilibrium holds with the measured force.
+'''
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+import math
+from typing import Callable, Iterable, Mapping, Optional
+import warnings
+
+import numpy as np
+
+__all__ = [
+    'AccuracyWarning',
+    'BatchSeries',
+    'NewmarkState',
+    'NewmarkStepper',
+    'Series',
+    'STIFFNESS_SOURCES',
+    'StiffnessEstimator',
+    'dt_max',
+    'simulate',
+    'simulate_batch',
+    'summarize',
+]
+
+#: Newmark parameters of the constant-average-acceleration (trapezoidal) rule.
+BETA = 0.25
+GAMMA = 0.5
+#: Where the tangent stiffness of the next step comes from.
+STIFFNESS_SOURCES = ('model', 'measured')
+#: Eq. 28: dt_max = DT_MAX_FRACTION * 2 pi sqrt(M / K).
+DT_MAX_FRACTION = 0.1
+
+
+class AccuracyWarning(UserWarning):
+    '''The time step exceeds the accuracy limit of Eq. 28 for the current tangent stiffness.
+
+    Average acceleration is unconditionally stable, so the run continues, but the period
+    elongation grows quickly above dt_max = T/10.
+    '''
+
+
+# --- validation helpers (shared with loads.py and static.py) -------------------------------
+
+def _unit(unit: str) -> str:
+    return f' {unit}' if unit else ''
+
+
+def _bracket(unit: str) -> str:
+    return f' [{unit}]' if unit else ''
+
+
+def _real(name: str, value, unit: str = '') -> float:
+    '''Return ``value`` as a finite float or raise ValueError naming ``name``.'''
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f'{name} must be a real number{_bracket(unit)}, got {value!r}')
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} must be a real number{_bracket(unit)}, got {value!r}') from None
+    if not math.isfinite(x):
+        raise ValueError(f'{name} must be finite, got {x!r}{_unit(unit)}')
+    return x
+
+
+def _positive(name: str, value, unit: str = '') -> float:
+    x = _real(name, value, unit)
+    if x <= 0.0:
+        raise ValueError(f'{name} must be positive, got {x!r}{_unit(unit)}')
+    return x
+
+
+def _non_negative(name: str, value, unit: str = '') -> float:
+    x = _real(name, value, unit)
+    if x < 0.0:
+        raise ValueError(f'{name} must be non-negative, got {x!r}{_unit(unit)}')
+    return x
+
+
+def _real_array(name: str, value, unit: str = '', shape=None) -> np.ndarray:
+    '''Return ``value`` as a finite float ndarray (broadcast to ``shape`` if given).'''
+    try:
+        x = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} must be real numbers{_bracket(unit)}, got {value!r}') from None
+    bad = ~np.isfinite(x)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f'{name} must be finite, got {float(x.flat[i])!r}{_unit(unit)} (element {i})')
+    if shape is not None:
+        x = np.broadcast_to(x, shape).astype(float)
+    return x
+
+
+def _positive_array(name: str, value, unit: str, shape=None) -> np.ndarray:
+    x = _real_array(name, value, unit, shape)
+    bad = x <= 0.0
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f'{name} must be positive, got {float(x.flat[i])!r} {unit} (element {i})')
+    return x
+
+
+def _source(stiffness_source: str, stiffness) -> str:
+    if stiffness_source not in STIFFNESS_SOURCES:
+        raise ValueError(
+            f'stiffness_source must be one of {STIFFNESS_SOURCES}, got {stiffness_source!r}')
+    if stiffness_source == 'model' and not callable(stiffness):
+        raise ValueError("stiffness_source 'model' needs a stiffness callable u [m] -> K [N/m]")
+    return stiffness_source
+
+
+# --- the scheme (one implementation for scalars and arrays) -------------------------------
+
+def dt_max(mass, stiffness):
+    '''Accuracy limit of Eq. 28, one tenth of the natural period [s].
+
+    :param mass: mass M [kg]
+    :param stiffness: tangent stiffness K [N/m]; K <= 0 gives inf (no oscillation)
+    :returns: dt_max = 0.1 * 2 pi sqrt(M / K) [s], float or ndarray
+    '''
+    k = np.asarray(stiffness, dtype=float)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        out = np.where(k > 0.0, DT_MAX_FRACTION * 2.0 * np.pi * np.sqrt(mass / k), np.inf)
+    return float(out) if out.ndim == 0 else out
+
+
+def _predict_acceleration(mass, damping, dt, k, force, r, v, a):
+    '''Corrected Eq. 27: a_{n+1} of the linearized step with tangent stiffness k.'''
+    h = 0.5 * dt
+    q = 0.25 * dt * dt
+    return (force - r - (damping + dt * k) * v - (h * damping + q * k) * a) / (
+        mass + h * damping + q * k)
+
+
+def _displacement(u, v, a, a_next, dt):
+    '''Newmark displacement update, beta = 1/4 [m].'''
+    return u + dt * v + (0.25 * dt * dt) * (a + a_next)
+
+
+def _equilibrium_acceleration(mass, damping, dt, force, r_next, v, a):
+    '''a_{n+1} from M a + C v_{n+1}(a) + R_{n+1} = F_{n+1}, v_{n+1} by the trapezoid rule.'''
+    h = 0.5 * dt
+    return (force - r_next - damping * (v + h * a)) / (mass + h * damping)
+
+
+def _velocity(v, a, a_next, dt):
+    '''Newmark velocity update, gamma = 1/2 [m/s].'''
+    return v + (0.5 * dt) * (a + a_next)
+
+
+# --- state --------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class NewmarkState:
+    '''State of the integrator after step ``n`` (serializable, e.g. into a bag record).
+
+    :param n: step index (0 = initial state)
+    :param t: time [s]
+    :param u: compression stroke [m]
+    :param v: stroke rate [m/s]
+    :param a: stroke acceleration [m/s^2]
+    :param r: restoring force at ``u`` [N]
+    :param k: tangent stiffness for the next step [N/m]
+    '''
+
+    n: int
+    t: float
+    u: float
+    v: float
+    a: float
+    r: float
+    k: float
+
+    def to_dict(self) -> dict:
+        '''Plain dict of builtin numbers (JSON/YAML friendly).'''
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping) -> 'NewmarkState':
+        '''Build a validated state from a mapping with keys n, t, u, v, a, r, k.'''
+        names = [f.name for f in fields(cls)]
+        missing = [name for name in names if name not in data]
+        if missing:
+            raise ValueError(f'state record is missing {missing}')
+        n = data['n']
+        if isinstance(n, (bool, np.bool_)) or not float(n).is_integer() or n < 0:
+            raise ValueError(f'n must be a non-negative integer, got {n!r}')
+        units = {'t': 's', 'u': 'm', 'v': 'm/s', 'a': 'm/s^2', 'r': 'N', 'k': 'N/m'}
+        values = {name: _real(name, data[name], unit) for name, unit in units.items()}
+        return cls(n=int(n), **values)
+
+
+# --- stiffness estimator (Eq. 22 with guards) ---------------------------------------------
+
+class StiffnessEstimator:
+    '''Tangent stiffness from measured increments, Eq. 22: K = (R1 - R0) / (u1 - u0).
+
+    The estimate is rejected, and the previous tangent kept, when
+    ``|u1 - u0| < k_min_increment`` (the quotient is then dominated by LVDT and load-cell
+    noise), when it is non-finite or non-positive, or when it differs from the previous
+    tangent by more than a factor ``k_max_ratio``. Rejections are counted in ``n_fallbacks``
+    and the reason of the last scalar one is kept in ``last_fallback``.
+
+    :param k_min_increment: smallest stroke increment used for an estimate [m]
+    :param k_max_ratio: largest accepted factor between successive tangents [-], > 1
+    '''
+
+    def __init__(self, k_min_increment: float = 1e-6, k_max_ratio: float = 10.0):
+        self.k_min_increment = _non_negative('k_min_increment', k_min_increment, 'm')
+        self.k_max_ratio = _real('k_max_ratio', k_max_ratio)
+        if self.k_max_ratio <= 1.0:
+            raise ValueError(f'k_max_ratio must be greater than 1, got {self.k_max_ratio!r}')
+        self.n_estimates = 0
+        self.n_fallbacks = 0
+        self.last_fallback: Optional[str] = None
+
+    def estimate(self, u_prev, r_prev, u_next, r_next, k_prev):
+        '''Return the tangent for the next step [N/m] (float, or ndarray for array input).
+
+        :param u_prev: stroke at step n [m]
+        :param r_prev: restoring force at step n [N]
+        :param u_next: stroke at step n+1 [m]
+        :param r_next: restoring force at step n+1 [N]
+        :param k_prev: tangent used so far, kept on fallback [N/m], > 0
+        '''
+        if np.ndim(u_next) == 0 and np.ndim(r_next) == 0 and np.ndim(k_prev) == 0:
+            return self._estimate_scalar(float(u_prev), float(r_prev), float(u_next),
+                                         float(r_next), float(k_prev))
+        du = np.asarray(u_next, dtype=float) - u_prev
+        with np.errstate(divide='ignore', invalid='ignore'):
+            k = (r_next - np.asarray(r_prev, dtype=float)) / du
+            ok = ((np.abs(du) >= self.k_min_increment) & np.isfinite(k) & (k > 0.0)
+                  & (k <= k_prev * self.k_max_ratio) & (k * self.k_max_ratio >= k_prev))
+        self.n_estimates += k.size
+        self.n_fallbacks += int(k.size - np.count_nonzero(ok))
+        return np.where(ok, k, k_prev)
+
+    def _estimate_scalar(self, u_prev, r_prev, u_next, r_next, k_prev):
+        self.n_estimates += 1
+        du = u_next - u_prev
+        reason = None
+        if not abs(du) >= self.k_min_increment or du == 0.0:
+            reason = f'stroke increment {du!r} m below k_min_increment'
+        else:
+            k = (r_next - r_prev) / du
+            if not math.isfinite(k):
+                reason = f'non-finite estimate {k!r} N/m'
+            elif k <= 0.0:
+                reason = f'non-positive estimate {k!r} N/m'
+            elif k > k_prev * self.k_max_ratio or k * self.k_max_ratio < k_prev:
+                reason = f'estimate {k!r} N/m jumps more than {self.k_max_ratio}x from {k_prev!r}'
+        if reason is None:
+            return k
+        self.n_fallbacks += 1
+        self.last_fallback = reason
+        return k_prev
+
+
+# --- stepper ------------------------------------------------------------------------------
+
+class NewmarkStepper:
+    '''Average-acceleration Newmark stepper with a split propose/commit step.
+
+    Typical pseudo-dynamic loop (the node never blocks)::
+
+        u_cmd = stepper.propose()          # send to the rig
+        ...                                # later, in the measurement callback:
+        stepper.commit(r_measured, u_measured)
+
+    and for a pure simulation ``stepper.step(spring.force)``. Both paths run the same
+    arithmetic, so a noise-free pseudo-dynamic run equals the simulation bit for bit.
+
+    On commit the stroke ``u_{n+1}`` is kept as imposed (or as measured, if ``u_measured`` is
+    given), and the acceleration is recomputed from equilibrium with the measured force::
+
+        (M + dt/2 C) a_{n+1} = F_{n+1} - R_meas - C (v_n + dt/2 a_n),  v_{n+1} by the trapezoid
+
+    so the unbalance of the linearized step goes into the acceleration instead of being
+    carried over. For a linear spring with the exact K, R_meas equals the linearized force and
+    the step is plain Newmark.
+
+    :param mass: mass M [kg], > 0
+    :param damping: viscous damping C [N s/m], >= 0
+    :param dt: time step [s], > 0
+    :param load: callable t [s] -> external or equivalent force F [N]
+    :param k_initial: tangent stiffness for the first step [N/m], > 0
+    :param u0: initial stroke [m]
+    :param v0: initial stroke rate [m/s]
+    :param r0: restoring force at u0 [N]; None means k_initial * u0
+    :param t0: initial time [s]
+    :param stiffness_source: 'measured' (Eq. 22 from increments) or 'model'
+    :param stiffness: callable u [m] -> tangent stiffness [N/m], needed for 'model'
+    :param k_min_increment: Eq. 22 guard, smallest stroke increment [m]
+    :param k_max_ratio: Eq. 22 guard, largest factor between successive tangents [-]
+    :param t_end: time at which status becomes 'finished' [s]; None = never
+    '''
+
+    def __init__(self, mass, damping, dt, load: Callable, k_initial, u0=0.0, v0=0.0, r0=None,
+                 t0=0.0, *, stiffness_source: str = 'measured',
+                 stiffness: Optional[Callable] = None, k_min_increment: float = 1e-6,
+                 k_max_ratio: float = 10.0, t_end=None):
+        self.mass = _positive('mass', mass, 'kg')
+        self.damping = _non_negative('damping', damping, 'N s/m')
+        self.dt = _positive('dt', dt, 's')
+        if not callable(load):
+            raise ValueError(f'load must be callable t [s] -> force [N], got {load!r}')
+        self.load = load
+        k0 = _positive('k_initial', k_initial, 'N/m')
+        u0 = _real('u0', u0, 'm')
+        v0 = _real('v0', v0, 'm/s')
+        r0 = k0 * u0 if r0 is None else _real('r0', r0, 'N')
+        t0 = _real('t0', t0, 's')
+        self.stiffness_source = _source(stiffness_source, stiffness)
+        self.stiffness = stiffness
+        self.estimator = StiffnessEstimator(k_min_increment, k_max_ratio)
+        self.t_end = None if t_end is None else _real('t_end', t_end, 's')
+        f0 = self._force(t0)
+        a0 = (f0 - self.damping * v0 - r0) / self.mass
+        self.n_steps = 0
+        self.n_accuracy_warnings = 0
+        self._dt_exceeded = False
+        self._proposal = None
+        self._state = NewmarkState(0, t0, u0, v0, a0, r0, k0)
+        self._check_accuracy(k0)
+
+    @classmethod
+    def from_state(cls, state, mass, damping, dt, load, **kwargs) -> 'NewmarkStepper':
+        '''Resume from a :class:`NewmarkState` (or its dict) recorded by an earlier run.
+
+        Keyword arguments are those of the constructor after ``k_initial``, except u0, v0,
+        r0 and t0, which come from the state.
+        '''
+        if not isinstance(state, NewmarkState):
+            state = NewmarkState.from_dict(state)
+        stepper = cls(mass, damping, dt, load, state.k, state.u, state.v, state.r, state.t,
+                      **kwargs)
+        stepper._state = state
+        return stepper
+
+    # -- properties
+    @property
+    def state(self) -> NewmarkState:
+        '''Current (committed) state.'''
+        return self._state
+
+    @property
+    def status(self) -> str:
+        '''`'ready'` for propose, `'pending'` awaiting commit, `'finished'` past t_end.'''
+        if self._proposal is not None:
+            return 'pending'
+        if self.t_end is not None and self._state.t >= self.t_end - 1e-9 * self.dt:
+            return 'finished'
+        return 'ready'
+
+    @property
+    def n_fallbacks(self) -> int:
+        '''Number of rejected Eq. 22 estimates (previous tangent kept).'''
+        return self.estimator.n_fallbacks
+
+    @property
+    def dt_max(self) -> float:
+        '''Eq. 28 accuracy limit for the current tangent [s].'''
+        return dt_max(self.mass, self._state.k)
+
+    @property
+    def proposal(self) -> Optional[float]:
+        '''Pending displacement command [m], or None.'''
+        return None if self._proposal is None else self._proposal[2]
+
+    # -- the split step
+    def propose(self) -> float:
+        '''Return the displacement command u_{n+1} [m]; pure and idempotent until commit.'''
+        if self._proposal is not None:
+            return self._proposal[2]
+        if self.status == 'finished':
+            raise RuntimeError(f'stepper finished at t = {self._state.t!r} s (t_end)')
+        s = self._state
+        t1 = s.t + self.dt
+        f1 = self._force(t1)
+        a_pred = _predict_acceleration(self.mass, self.damping, self.dt, s.k, f1, s.r, s.v, s.a)
+        u1 = _displacement(s.u, s.v, s.a, a_pred, self.dt)
+        if not math.isfinite(u1):
+            raise FloatingPointError(f'displacement command is {u1!r} m at t = {t1!r} s')
+        self._proposal = (t1, f1, u1)
+        return u1
+
+    def commit(self, r_measured, u_measured=None) -> NewmarkState:
+        '''Complete step n+1 with the restoring force measured at the commanded stroke.
+
+        Nothing is changed if an argument is invalid.
+
+        :param r_measured: restoring force at step n+1 [N]
+        :param u_measured: stroke actually reached [m]; None = the command
+        :returns: the new state
+        '''
+        if self._proposal is None:
+            raise RuntimeError('commit() called without a pending propose()')
+        r1 = _real('r_measured', r_measured, 'N')
+        t1, f1, u1 = self._proposal
+        if u_measured is not None:
+            u1 = _real('u_measured', u_measured, 'm')
+        s = self._state
+        a1 = _equilibrium_acceleration(self.mass, self.damping, self.dt, f1, r1, s.v, s.a)
+        v1 = _velocity(s.v, s.a, a1, self.dt)
+        k1 = self._next_stiffness(s, u1, r1)
+        self._state = NewmarkState(s.n + 1, t1, u1, v1, a1, r1, k1)
+        self._proposal = None
+        self.n_steps += 1
+        self._check_accuracy(k1)
+        return self._state
+
+    def step(self, restoring: Callable) -> NewmarkState:
+        '''propose() + restoring(u) + commit(): one step of the pure simulation.
+
+        :param restoring: callable u [m] -> restoring force R [N]
+        '''
+        u1 = self.propose()
+        return self.commit(restoring(u1))
+
+    # -- internals
+    def _force(self, t: float) -> float:
+        f = self.load(t)
+        try:
+            f = float(f)
+        except (TypeError, ValueError):
+            raise ValueError(f'load must return a force [N], got {f!r} at t = {t!r} s') from None
+        if not math.isfinite(f):
+            raise ValueError(f'load returned {f!r} N at t = {t!r} s')
+        return f
+
+    def _next_stiffness(self, s: NewmarkState, u1: float, r1: float) -> float:
+        if self.stiffness_source == 'measured':
+            return self.estimator.estimate(s.u, s.r, u1, r1, s.k)
+        k1 = _real('stiffness(u)', self.stiffness(u1), 'N/m')
+        if self.mass + 0.5 * self.dt * self.damping + 0.25 * self.dt * self.dt * k1 <= 0.0:
+            raise ValueError(
+                f'stiffness(u) = {k1!r} N/m at u = {u1!r} m makes the effective mass '
+                'M + dt/2 C + dt^2/4 K non-positive')
+        return k1
+
+    def _check_accuracy(self, k: float) -> None:
+        limit = dt_max(self.mass, k)
+        if self.dt > limit:
+            if not self._dt_exceeded:
+                self.n_accuracy_warnings += 1
+                warnings.warn(
+                    f'dt = {self.dt!r} s exceeds dt_max = {limit:.6g} s (Eq. 28) for '
+                    f'K = {k:.6g} N/m, M = {self.mass!r} kg', AccuracyWarning, stacklevel=3)
+            self._dt_exceeded = True
+        else:
+            self._dt_exceeded = False
+
+
+# --- simulation drivers -------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class Series:
+    '''Time series of one run; arrays of length steps + 1.
+
+    :param t: time [s]
+    :param u: stroke [m]
+    :param v: stroke rate [m/s]
+    :param a: acceleration [m/s^2]
+    :param r: restoring force [N]
+    :param k: tangent stiffness for the next step [N/m]
+    '''
+
+    t: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    r: np.ndarray
+    k: np.ndarray
+    n_fallbacks: int = 0
+
+
+def _n_steps(duration, dt) -> int:
+    duration = _positive('duration', duration, 's')
+    n = int(round(duration / dt))
+    if n < 1:
+        raise ValueError(f'duration must be at least one step dt = {dt!r} s, got {duration!r} s')
+    return n
+
+
+def _k_initial(k_initial, stiffness, u0):
+    if k_initial is not None:
+        return k_initial
+    if stiffness is None:
+        raise ValueError('k_initial [N/m] is required when no stiffness callable is given')
+    return stiffness(u0)
+
+
+def simulate(mass, damping, dt, duration, load: Callable, restoring: Callable,
+             stiffness: Optional[Callable] = None, *, k_initial=None, u0=0.0, v0=0.0, t0=0.0,
+             stiffness_source: str = 'model', k_min_increment: float = 1e-6,
+             k_max_ratio: float = 10.0) -> Series:
+    '''Integrate one SDOF system with a spring model for ``duration`` [s].
+
+    :param mass: M [kg]
+    :param damping: C [N s/m]
+    :param dt: time step [s]
+    :param duration: simulated time [s] (rounded to whole steps)
+    :param load: callable t [s] -> F [N]
+    :param restoring: callable u [m] -> R [N], e.g. ``spring.force``
+    :param stiffness: callable u [m] -> K [N/m], e.g. ``spring.stiffness``
+    :param k_initial: first tangent [N/m]; None = stiffness(u0)
+    :param u0: initial stroke [m]
+    :param v0: initial stroke rate [m/s]
+    :param t0: initial time [s]
+    :param stiffness_source: 'model' or 'measured' (Eq. 22 on the simulated forces)
+    :returns: :class:`Series`
+    '''
+    stepper = NewmarkStepper(
+        mass, damping, dt, load, _k_initial(k_initial, stiffness, u0), u0, v0,
+        restoring(_real('u0', u0, 'm')), t0, stiffness_source=stiffness_source,
+        stiffness=stiffness, k_min_increment=k_min_increment, k_max_ratio=k_max_ratio)
+    n = _n_steps(duration, stepper.dt)
+    out = np.empty((6, n + 1))
+    s = stepper.state
+    out[:, 0] = (s.t, s.u, s.v, s.a, s.r, s.k)
+    for i in range(1, n + 1):
+        s = stepper.step(restoring)
+        out[:, i] = (s.t, s.u, s.v, s.a, s.r, s.k)
+    return Series(*out, n_fallbacks=stepper.n_fallbacks)
+
+
+@dataclass(frozen=True, eq=False)
+class BatchSeries:
+    '''Time series of N independent systems; t has shape (steps + 1,), the others
+    (steps + 1, N), or None when not recorded. ``final`` holds the last state as arrays.
+    '''
+
+    t: np.ndarray
+    u: Optional[np.ndarray]
+    v: Optional[np.ndarray]
+    a: Optional[np.ndarray]
+    r: Optional[np.ndarray]
+    k: Optional[np.ndarray]
+    final: dict
+    n_fallbacks: int = 0
+
+    def system(self, i: int) -> Series:
+        '''The recorded series of system ``i`` (all fields must have been recorded).'''
+        cols = [getattr(self, name) for name in 'uvark']
+        if any(c is None for c in cols):
+            raise ValueError("system() needs record=('u', 'v', 'a', 'r', 'k')")
+        return Series(self.t, *(c[:, i] for c in cols))
+
+
+def simulate_batch(mass, damping, dt, duration, load: Callable, restoring: Callable,
+                   stiffness: Optional[Callable] = None, *, k_initial=None, u0=0.0, v0=0.0,
+                   t0=0.0, stiffness_source: str = 'model', k_min_increment: float = 1e-6,
+                   k_max_ratio: float = 10.0,
+                   record: Iterable[str] = ('u', 'v', 'a', 'r', 'k')) -> BatchSeries:
+    '''Integrate N independent SDOF systems at once, vectorized over systems.
+
+    Same arithmetic as :class:`NewmarkStepper` (same functions, same order), so each column
+    equals the scalar run. mass, damping, k_initial, u0 and v0 broadcast to (N,); ``load(t)``
+    returns a scalar or an (N,) array; ``restoring`` and ``stiffness`` take and return
+    (N,) arrays. ``record`` names the fields kept per step (memory: 8 N bytes per field and
+    step); the final state is always returned.
+    '''
+    dt = _positive('dt', dt, 's')
+    _source(stiffness_source, stiffness)
+    record = tuple(record)
+    unknown = set(record) - set('uvark')
+    if unknown:
+        raise ValueError(f'record must name fields of u, v, a, r, k, got {sorted(unknown)}')
+    u0 = _real_array('u0', u0, 'm')
+    shapes = [np.shape(mass), np.shape(damping), u0.shape, np.shape(v0)]
+    if k_initial is not None:
+        shapes.append(np.shape(k_initial))
+    shape = np.broadcast_shapes((1,), *shapes)
+    m = _positive_array('mass', mass, 'kg', shape)
+    c = _real_array('damping', damping, 'N s/m', shape)
+    if (c < 0.0).any():
+        i = int(np.flatnonzero(c < 0.0)[0])
+        raise ValueError(
+            f'damping must be non-negative, got {float(c.flat[i])!r} N s/m (element {i})')
+    u = np.broadcast_to(u0, shape).astype(float)
+    k = _positive_array('k_initial', _k_initial(k_initial, stiffness, u), 'N/m', shape)
+    v = _real_array('v0', v0, 'm/s', shape)
+    t = _real('t0', t0, 's')
+    n = _n_steps(duration, dt)
+    estimator = StiffnessEstimator(k_min_increment, k_max_ratio)
+
+    def force(time):
+        f = np.broadcast_to(np.asarray(load(time), dtype=float), shape)
+        if not np.isfinite(f).all():
+            raise ValueError(f'load returned non-finite force [N] at t = {time!r} s')
+        return f
+
+    def restore(x, time):
+        r_x = np.asarray(restoring(x), dtype=float)
+        if not np.isfinite(r_x).all():
+            i = int(np.flatnonzero(~np.isfinite(r_x))[0])
+            raise ValueError(f'restoring returned {float(r_x.flat[i])!r} N for system {i} at '
+                             f't = {time!r} s')
+        return r_x
+
+    r = restore(u, t)
+    a = (force(t) - c * v - r) / m
+    times = np.empty(n + 1)
+    rec = {name: np.empty((n + 1,) + shape) for name in record}
+    # dt > dt_max  <=>  K dt^2 > (0.2 pi)^2 M: one multiply per step instead of a sqrt
+    limit = (DT_MAX_FRACTION * 2.0 * np.pi) ** 2 * m
+    warned = False
+    for i in range(n + 1):
+        times[i] = t
+        current = {'u': u, 'v': v, 'a': a, 'r': r, 'k': k}
+        for name, arr in rec.items():
+            arr[i] = current[name]
+        if not warned and (k * (dt * dt) > limit).any():
+            warned = True
+            warnings.warn(f'dt = {dt!r} s exceeds dt_max (Eq. 28) for some systems at '
+                          f't = {t!r} s', AccuracyWarning, stacklevel=2)
+        if i == n:
+            break
+        t1 = t + dt
+        f1 = force(t1)
+        a_pred = _predict_acceleration(m, c, dt, k, f1, r, v, a)
+        u1 = _displacement(u, v, a, a_pred, dt)
+        r1 = restore(u1, t1)
+        a1 = _equilibrium_acceleration(m, c, dt, f1, r1, v, a)
+        v1 = _velocity(v, a, a1, dt)
+        if stiffness_source == 'measured':
+            k = estimator.estimate(u, r, u1, r1, k)
+        else:
+            k = _real_array('stiffness(u)', stiffness(u1), 'N/m', shape)
+        t, u, v, a, r = t1, u1, v1, a1, r1
+    final = {'t': t, 'u': u, 'v': v, 'a': a, 'r': r, 'k': k}
+    return BatchSeries(times, *(rec.get(name) for name in 'uvark'), final=final,
+                       n_fallbacks=estimator.n_fallbacks)
+
+
+# --- summary ------------------------------------------------------------------------------
+
+def _vertex(t, y, i):
+    '''Parabolic interpolation of a sampled extremum at interior index i -> (t, y).'''
+    y0, y1, y2 = y[i - 1], y[i], y[i + 1]
+    denom = y0 - 2.0 * y1 + y2
+    if denom == 0.0:
+        return t[i], y1
+    delta = 0.5 * (y0 - y2) / denom
+    h = t[i + 1] - t[i] if delta >= 0.0 else t[i] - t[i - 1]
+    return t[i] + delta * h, y1 - 0.25 * (y0 - y2) * delta
+
+
+def summarize(series) -> dict:
+    '''Figures of a run: peak_displacement [m], time_of_peak [s], period [s] (mean spacing of
+    successive displacement maxima above the mean, else of upward mean crossings; nan if
+    fewer than two), peak_force [N], k_min, k_max [N/m], steps.
+    Extrema are refined by parabolic interpolation, crossings by linear interpolation.
+    '''
+    t = np.asarray(series.t, dtype=float)
+    u = np.asarray(series.u, dtype=float)
+    if t.ndim != 1 or u.shape != t.shape or t.size < 3:
+        raise ValueError(f'series must be 1-D with at least 3 samples, got shape {u.shape}')
+    i = int(np.argmax(u))
+    if 0 < i < u.size - 1:
+        t_peak, u_peak = _vertex(t, u, i)
+    else:
+        t_peak, u_peak = t[i], u[i]
+    mean = u.mean()
+    idx = np.flatnonzero((u[1:-1] > u[:-2]) & (u[1:-1] >= u[2:]) & (u[1:-1] > mean)) + 1
+    if idx.size >= 2:
+        times = np.array([_vertex(t, u, j)[0] for j in idx])
+    else:
+        j = np.flatnonzero((u[:-1] < mean) & (u[1:] >= mean))
+        times = t[j] + (mean - u[j]) / (u[j + 1] - u[j]) * (t[j + 1] - t[j])
+    period = float((times[-1] - times[0]) / (times.size - 1)) if times.size >= 2 else math.nan
+    return {
+        'peak_displacement': float(u_peak),
+        'time_of_peak': float(t_peak),
+        'period': period,
+        'peak_force': float(np.max(series.r)),
+        'k_min': float(np.min(series.k)),
+        'k_max': float(np.max(series.k)),
+        'steps': int(t.size - 1),
+    }

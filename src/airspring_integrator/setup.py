@@ -1,0 +1,29 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'airspring_integrator'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    package_data={package_name: ['cases/*.yaml', 'cases/*.csv']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/cases', glob(package_name + '/cases/*')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='airspring maintainers',
+    maintainer_email='maintainers@airspring.dev',
+    description='Newmark time integration and the integrator node of airspring.',
+    license='Apache-2.0',
+    extras_require={'test': ['pytest']},
+    entry_points={
+        'console_scripts': [
+            'airspring = airspring_integrator.cli:main',
+        ],
+    },
+)

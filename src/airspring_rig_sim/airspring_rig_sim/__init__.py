@@ -1,0 +1,1 @@
+"""Air-spring physics and the simulated test rig of airspring."""

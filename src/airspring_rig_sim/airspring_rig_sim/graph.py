@@ -1,0 +1,109 @@
+"""Topic names, QoS profiles and the node entry-point helper shared by every airspring node.
+
+Sim and hardware nodes must expose identical topic names, types and QoS, so both import them from
+here; the integrator cannot tell them apart. Topic names are relative, so namespaces and remapping
+(`--ros-args -r __ns:=/cell2`) work.
+"""
+
+import sys
+from typing import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+DISPLACEMENT_COMMAND = 'displacement_command'
+REACTION = 'reaction'
+PRESSURE_SETPOINT = 'pressure_setpoint'
+PRESSURE = 'pressure'
+STATUS = 'status'
+LIMIT_EVENT = 'limit_event'
+TEST_PARAMETERS = 'test_parameters'
+
+# Commands and measurements: reliable, since a lost step handshake would stall the lockstep loop.
+# Volatile, because a node that joins late must never act on an old command (stale steps are
+# ignored and counted anyway). Depth 10: only one step is outstanding at a time, the queue only
+# absorbs duplicates and the odd burst from a replay.
+STEP_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+# Status and limit events: reliable and transient-local, so a monitor or recorder that joins
+# late still receives the current state and the last events.
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+# The test's parameters are published once, latched, for recorders.
+PARAMETERS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+EXIT_OK = 0
+EXIT_ABORTED = 1
+EXIT_BAD_PARAMETER = 2
+
+
+class NodeExit(Exception):
+    """Raised inside a node to end the process with an exit code (e.g. test DONE or ABORTED)."""
+
+    def __init__(self, code: int):
+        super().__init__(code)
+        self.code = code
+
+
+def spin(node: Node) -> None:
+    """Spin one node until shutdown.
+
+    Uses the events executor through `spin_once` (about twice the lockstep rate of the
+    single-threaded executor on the build machines; its `spin()` is broken in rclpy 7.1.6).
+    """
+    try:
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor()
+    except ImportError:  # pragma: no cover - older rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.remove_node(node)
+        executor.shutdown()
+
+
+def run_node(factory: Callable[[], Node], args=None) -> int:
+    """Standard node main: init, build, spin, clean up; returns the process exit code.
+
+    A bad parameter (ValueError while building the node) is one line on stderr and exit code 2.
+    """
+    rclpy.init(args=args)
+    node = None
+    code = EXIT_OK
+    try:
+        node = factory()
+        spin(node)
+    except ValueError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        code = EXIT_BAD_PARAMETER
+    except NodeExit as exc:
+        code = exc.code
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            code = getattr(node, 'exit_code', code) if code == EXIT_OK else code
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,107 @@
+"""Parameter tables: name, default, unit, meaning and range of every test parameter (no ROS).
+
+One table feeds the `airspring --set KEY=VALUE` command line, the case files and the ROS parameter
+declarations of the nodes (`ros_params.declare`), so a name, unit or range is written once.
+"""
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping, Optional, Sequence
+
+from airspring_rig_sim.bellows_model import DEFAULTS as SPRING_DEFAULTS, MODELS
+
+
+@dataclass(frozen=True)
+class Param:
+    """One node parameter: default value, unit, meaning and allowed range."""
+
+    name: str
+    default: Any
+    unit: str
+    description: str
+    low: Optional[float] = None
+    high: Optional[float] = None
+    read_only: bool = True
+    choices: Optional[Sequence[str]] = None
+
+    def check(self, value: Any) -> Any:
+        """Return `value` if allowed, else raise ValueError naming parameter, value and unit."""
+        unit = f' {self.unit}' if self.unit else ''
+        if isinstance(self.default, bool):
+            if not isinstance(value, bool):
+                raise ValueError(f'{self.name} must be true or false, got {value!r}')
+            return value
+        if isinstance(self.default, (int, float)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f'{self.name} must be a number{unit}, got {value!r}')
+            if isinstance(self.default, float):
+                value = float(value)
+            if not math.isfinite(value):
+                raise ValueError(f'{self.name} must be finite, got {value}{unit}')
+            if self.low is not None and value < self.low:
+                raise ValueError(f'{self.name} must be >= {self.low}{unit}, got {value}{unit}')
+            if self.high is not None and value > self.high:
+                raise ValueError(f'{self.name} must be <= {self.high}{unit}, got {value}{unit}')
+            return value
+        value = str(value)
+        if self.choices is not None and value not in self.choices:
+            raise ValueError(f'{self.name} must be one of {", ".join(self.choices)}, '
+                             f'got {value!r}')
+        return value
+
+    def parse(self, text: str) -> Any:
+        """Convert the text of `--set name=text` to this parameter's type and check it."""
+        if isinstance(self.default, bool):
+            low = text.strip().lower()
+            if low not in ('true', 'false', '1', '0', 'yes', 'no'):
+                raise ValueError(f'{self.name} must be true or false, got {text!r}')
+            return self.check(low in ('true', '1', 'yes'))
+        if isinstance(self.default, (int, float)):
+            try:
+                value = int(text) if isinstance(self.default, int) else float(text)
+            except ValueError:
+                unit = f' [{self.unit}]' if self.unit else ''
+                raise ValueError(f'{self.name} must be a number{unit}, got {text!r}') from None
+            return self.check(value)
+        return self.check(text)
+
+
+def table_by_name(*tables: Sequence[Param]) -> dict:
+    """Merge parameter tables into name -> Param (a name may appear in one table only)."""
+    out = {}
+    for table in tables:
+        for p in table:
+            if p.name in out:
+                raise ValueError(f'parameter {p.name} is declared twice')
+            out[p.name] = p
+    return out
+
+
+def resolve(table: Mapping[str, Param], values: Mapping[str, Any]) -> dict:
+    """Defaults of `table` overridden by `values`, every value checked; unknown names refused."""
+    unknown = sorted(set(values) - set(table))
+    if unknown:
+        raise ValueError(f'unknown parameter {unknown[0]!r} (known: {", ".join(sorted(table))})')
+    return {name: p.check(values.get(name, p.default)) for name, p in table.items()}
+
+
+SPRING_PARAMETERS = (
+    Param('model', SPRING_DEFAULTS['model'], '', 'spring model', choices=MODELS),
+    Param('meridian_radius', SPRING_DEFAULTS['meridian_radius'], 'm',
+          'meridian radius r of the toroidal bellows', low=1e-6),
+    Param('ring_radius', SPRING_DEFAULTS['ring_radius'], 'm',
+          'ring radius R of the toroidal bellows (axis to meridian centre)', low=1e-6),
+    Param('p0_gauge', SPRING_DEFAULTS['p0_gauge'], 'Pa',
+          'initial bellows pressure at zero stroke, gauge', low=-101325.0),
+    Param('p_ambient', SPRING_DEFAULTS['p_ambient'], 'Pa',
+          'ambient pressure, absolute; 0 applies the gas law to gauge pressure', low=0.0),
+    Param('v0', SPRING_DEFAULTS['v0'], 'm^3',
+          'chamber volume at zero stroke; 0 = the geometric volume of the model', low=0.0),
+    Param('gamma', SPRING_DEFAULTS['gamma'], '1',
+          'polytropic exponent n of p V^n = const (1 isothermal, 1.3 adiabatic)', low=1.0),
+    Param('stiffness', SPRING_DEFAULTS['stiffness'], 'N/m', 'stiffness of the linear model',
+          low=0.0),
+    Param('table', SPRING_DEFAULTS['table'], '', 'CSV volume/force table for model table'),
+    Param('include_shell', SPRING_DEFAULTS['include_shell'], '',
+          'add the shell structural stiffness in parallel (membrane models)'),
+)

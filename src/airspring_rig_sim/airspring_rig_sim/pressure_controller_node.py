@@ -1,0 +1,86 @@
+"""Simulated electro-pneumatic pressure regulator node.
+
+Subscribes to the integrator's pressure set-points, drives the bellows pressure with first-order
+dynamics (`regulator.FirstOrderRegulator`) and publishes the measured gauge pressure for the same
+step once settled. With `time_scale` > 0 the settling takes that fraction of its simulated time on
+the wall clock (a one-shot timer; the callback never blocks).
+"""
+
+from airspring_msgs.msg import PressureMeasurement, PressureSetpoint
+from rclpy.node import Node
+
+from airspring_rig_sim import graph
+from airspring_rig_sim.parameters import Param
+from airspring_rig_sim.ros_params import declare
+from airspring_rig_sim.regulator import FirstOrderRegulator
+
+PARAMETERS = (
+    Param('time_constant', 0.2, 's', 'first-order time constant of the pressure response',
+          low=1e-6),
+    Param('tolerance', 1.0, 'Pa', 'settled band around the set-point', low=1e-9),
+    Param('max_settle_time', 10.0, 's', 'report unsettled after this long', low=1e-6),
+    Param('initial_pressure_gauge', 200000.0, 'Pa', 'bellows pressure before the first set-point,'
+          ' gauge', low=-101325.0),
+    Param('max_pressure_gauge', 1.0e6, 'Pa', 'supply limit of the regulator, gauge', low=1.0),
+    Param('time_scale', 0.0, 's/s', 'wall-clock seconds per simulated settling second',
+          low=0.0, high=10.0),
+)
+
+
+class PressureControllerNode(Node):
+    """The simulated regulator: one PressureMeasurement per PressureSetpoint, same step."""
+
+    def __init__(self):
+        super().__init__('pressure_controller')
+        cfg = declare(self, PARAMETERS)
+        self._regulator = FirstOrderRegulator(
+            time_constant=cfg['time_constant'], tolerance=cfg['tolerance'],
+            max_settle_time=cfg['max_settle_time'],
+            initial_pressure_gauge=cfg['initial_pressure_gauge'],
+            max_pressure_gauge=cfg['max_pressure_gauge'])
+        self._time_scale = cfg['time_scale']
+        self._last = None  # (step, PressureMeasurement) of the last answered set-point
+        self._timer = None
+        self._pub = self.create_publisher(PressureMeasurement, graph.PRESSURE, graph.STEP_QOS)
+        self.create_subscription(PressureSetpoint, graph.PRESSURE_SETPOINT, self._on_setpoint,
+                                 graph.STEP_QOS)
+
+    def _on_setpoint(self, msg: PressureSetpoint) -> None:
+        if self._last is not None and self._last[0] == msg.step:
+            # A repeated set-point (e.g. after an integrator restart): answer again, do not re-apply.
+            self._pub.publish(self._last[1])
+            return
+        try:
+            result = self._regulator.settle(msg.pressure_gauge)
+        except ValueError as exc:
+            self.get_logger().warn(f'set-point for step {msg.step} rejected: {exc}')
+            return
+        out = PressureMeasurement()
+        out.step = msg.step
+        out.pressure_gauge = result.pressure_gauge
+        out.settled = result.settled
+        self._last = (msg.step, out)
+        delay = result.settle_time * self._time_scale
+        if delay <= 0.0:
+            self._publish(out)
+        else:
+            if self._timer is not None:
+                self.destroy_timer(self._timer)
+            self._timer = self.create_timer(delay, lambda: self._publish_once(out))
+
+    def _publish_once(self, out: PressureMeasurement) -> None:
+        self.destroy_timer(self._timer)
+        self._timer = None
+        self._publish(out)
+
+    def _publish(self, out: PressureMeasurement) -> None:
+        out.header.stamp = self.get_clock().now().to_msg()
+        self._pub.publish(out)
+
+
+def main(args=None):
+    raise SystemExit(graph.run_node(PressureControllerNode, args=args))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,33 @@
+"""Helpers for tests that talk to node processes over DDS from the test process."""
+
+import contextlib
+import time
+
+import rclpy
+from rclpy.node import Node
+
+
+@contextlib.contextmanager
+def ros_node(name: str):
+    """An rclpy context and node in the test process, shut down afterwards."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = Node(name, context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        yield node, executor
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def spin_until(executor, predicate, timeout: float) -> bool:
+    """Spin `executor` until `predicate()` is true or `timeout` [s] passes."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=0.05)
+    return predicate()

@@ -1,0 +1,114 @@
+"""airspring_msgs: generated Python types match the .msg files; CDR agrees with rosbags."""
+
+import pathlib
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+import airspring_msgs.msg as generated
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+MSG_DIR = ROOT / 'src' / 'airspring_msgs' / 'msg'
+MSG_FILES = sorted(MSG_DIR.glob('*.msg'))
+
+ROSIDL_TO_PY = {
+    'uint8': 'uint8', 'uint64': 'uint64', 'float64': 'double', 'bool': 'boolean',
+    'string': 'string', 'std_msgs/Header': 'std_msgs/Header',
+}
+
+
+def parse_msg(path):
+    """(fields [(name, type)], constants {name: value}) of a .msg file, by reading it."""
+    fields, constants = [], {}
+    for line in path.read_text().splitlines():
+        line = line.split('#', 1)[0].strip()
+        if not line:
+            continue
+        typ, rest = line.split(None, 1)
+        if '=' in rest:
+            name, value = (s.strip() for s in rest.split('=', 1))
+            constants[name] = int(value)
+        else:
+            fields.append((rest.strip(), typ))
+    return fields, constants
+
+
+def test_every_msg_file_is_listed_in_cmake():
+    cmake = (ROOT / 'src' / 'airspring_msgs' / 'CMakeLists.txt').read_text()
+    assert len(MSG_FILES) == 6
+    for path in MSG_FILES:
+        assert f'"msg/{path.name}"' in cmake
+
+
+@pytest.mark.parametrize('path', MSG_FILES, ids=lambda p: p.stem)
+def test_generated_type_matches_msg_file(path):
+    cls = getattr(generated, path.stem)
+    fields, constants = parse_msg(path)
+    got = cls.get_fields_and_field_types()
+    assert list(got) == [name for name, _ in fields]
+    for name, typ in fields:
+        assert got[name] == ROSIDL_TO_PY[typ], name
+    for name, value in constants.items():
+        assert getattr(cls, name) == value
+    # Every quantity carries a unit or says what it is in a comment line above it.
+    text = path.read_text()
+    assert text.startswith('# '), 'purpose comment at the top'
+
+
+def sample(cls):
+    msg = cls()
+    msg.header.stamp.sec = 1765622400
+    msg.header.stamp.nanosec = 123456789
+    msg.header.frame_id = 'rig'
+    rng = np.random.default_rng(7)
+    for name, typ in cls.get_fields_and_field_types().items():
+        if typ == 'uint64':
+            setattr(msg, name, 2**40 + 17)
+        elif typ == 'double':
+            setattr(msg, name, float(rng.normal()) * 1e4)
+        elif typ == 'boolean':
+            setattr(msg, name, True)
+        elif typ == 'uint8':
+            setattr(msg, name, 3)
+        elif typ == 'string':
+            setattr(msg, name, 'max_stroke 0.021 m > 0.020 m')
+    return msg
+
+
+@pytest.fixture(scope='module')
+def typestore():
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = {}
+    for path in MSG_FILES:
+        types.update(get_types_from_msg(path.read_text(), f'airspring_msgs/msg/{path.stem}'))
+    store.register(types)
+    return store
+
+
+@pytest.mark.parametrize('path', MSG_FILES, ids=lambda p: p.stem)
+def test_rosbags_cdr_roundtrip_is_byte_identical_to_rclpy(path, typestore):
+    cls = getattr(generated, path.stem)
+    msg = sample(cls)
+    raw = serialize_message(msg)
+    name = f'airspring_msgs/msg/{path.stem}'
+    decoded = typestore.deserialize_cdr(raw, name)
+    for field in cls.get_fields_and_field_types():
+        if field != 'header':
+            assert getattr(decoded, field) == getattr(msg, field), field
+    assert decoded.header.frame_id == 'rig'
+    ours = bytes(typestore.serialize_cdr(decoded, name))
+    raw = bytes(raw)
+    assert len(ours) == len(raw)
+    # Identical bytes except alignment padding, which rosbags zeroes and Fast CDR leaves as is.
+    diff = [i for i in range(len(raw)) if ours[i] != raw[i]]
+    assert all(ours[i] == 0 for i in diff)
+    for i in diff:
+        # Proof that byte i is padding: changing it does not change what it decodes to.
+        mutated = bytearray(raw)
+        mutated[i] ^= 0xFF
+        again = typestore.deserialize_cdr(bytes(mutated), name)
+        assert bytes(typestore.serialize_cdr(again, name)) == ours, i
+    assert deserialize_message(ours, cls) == msg
+    assert deserialize_message(raw, cls) == msg

@@ -1,0 +1,81 @@
+"""The workspace: packages in the ament index, executables where `ros2 run` looks, interfaces."""
+
+import configparser
+import pathlib
+import subprocess
+
+import pytest
+from ament_index_python.packages import get_package_prefix, get_package_share_directory
+
+from airspring_integrator.processes import NodeProcess, executable
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+PACKAGES = ['airspring_msgs', 'airspring_integrator', 'airspring_rig_sim', 'airspring_hw_bridge']
+PYTHON_PACKAGES = PACKAGES[1:]
+
+
+def declared_console_scripts(package):
+    """console_scripts declared in src/<package>/setup.py (parsed, not imported)."""
+    import ast
+
+    tree = ast.parse((ROOT / 'src' / package / 'setup.py').read_text())
+    scripts = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Dict):
+            for key, value in zip(node.keys, node.values):
+                if isinstance(key, ast.Constant) and key.value == 'console_scripts':
+                    scripts += [ast.literal_eval(e).split('=')[0].strip() for e in value.elts]
+    return scripts
+
+
+@pytest.mark.parametrize('package', PACKAGES)
+def test_package_in_ament_index(package):
+    prefix = pathlib.Path(get_package_prefix(package))
+    assert (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / package).exists()
+    share = pathlib.Path(get_package_share_directory(package))
+    assert (share / 'package.xml').read_text().count(f'<name>{package}</name>') == 1
+
+
+@pytest.mark.parametrize('package', PYTHON_PACKAGES)
+def test_setup_cfg_installs_scripts_where_ros2_run_looks(package):
+    cfg = configparser.ConfigParser()
+    cfg.read(ROOT / 'src' / package / 'setup.cfg')
+    assert cfg['install']['install_scripts'] == f'$base/lib/{package}'
+    assert cfg['develop']['script_dir'] == f'$base/lib/{package}'
+    assert (ROOT / 'src' / package / 'resource' / package).exists()
+
+
+NODE_EXECUTABLES = [(p, s) for p in PYTHON_PACKAGES for s in declared_console_scripts(p)
+                    if s != 'airspring']
+
+
+def test_every_package_declares_what_it_ships():
+    # The CLI and at least one real node exist; later issues add the rest.
+    assert 'airspring' in declared_console_scripts('airspring_integrator')
+    assert ('airspring_rig_sim', 'pressure_controller') in NODE_EXECUTABLES
+
+
+@pytest.mark.parametrize('package,name', NODE_EXECUTABLES)
+def test_node_executable_starts_and_joins_the_graph(package, name):
+    from rostest import ros_node, spin_until
+
+    path = executable(package, name)
+    assert path.parent == pathlib.Path(get_package_prefix(package)) / 'lib' / package
+    proc = NodeProcess(package, name)
+    try:
+        with ros_node('probe_' + name) as (node, executor):
+            seen = spin_until(executor, lambda: proc.poll() is not None
+                              or name in node.get_node_names(), timeout=20.0)
+            assert proc.poll() is None, f'{name} exited with {proc.poll()}'
+            assert seen and name in node.get_node_names()
+    finally:
+        code = proc.stop()
+    assert code in (0, -2), f'{name} did not stop cleanly on SIGINT: exit {code}'
+
+
+def test_cli_executable_runs():
+    out = subprocess.run([str(executable('airspring_integrator', 'airspring')), '--help'],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    for sub in ('curve', 'simulate'):
+        assert sub in out.stdout
