@@ -11,7 +11,7 @@ from rostest import ros_node, spin_until
 @pytest.fixture
 def controller():
     proc = NodeProcess('airspring_rig_sim', 'pressure_controller', ros_args=[
-        '-p', 'tolerance:=0.5', '-p', 'initial_pressure_gauge:=200000.0'])
+        '-p', 'tolerance:=0.5', '-p', 'p0_gauge:=200000.0'])
     yield proc
     proc.stop()
 

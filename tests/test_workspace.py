@@ -45,23 +45,28 @@ def test_setup_cfg_installs_scripts_where_ros2_run_looks(package):
     assert (ROOT / 'src' / package / 'resource' / package).exists()
 
 
+TOOLS = {'airspring', 'replay'}  # command-line tools, not long-running nodes
 NODE_EXECUTABLES = [(p, s) for p in PYTHON_PACKAGES for s in declared_console_scripts(p)
-                    if s != 'airspring']
+                    if s not in TOOLS]
 
 
 def test_every_package_declares_what_it_ships():
     # The CLI and at least one real node exist; later issues add the rest.
     assert 'airspring' in declared_console_scripts('airspring_integrator')
-    assert ('airspring_rig_sim', 'pressure_controller') in NODE_EXECUTABLES
+    for node in [('airspring_rig_sim', 'pressure_controller'), ('airspring_rig_sim', 'rig'),
+                 ('airspring_rig_sim', 'bellows'), ('airspring_integrator', 'integrator'),
+                 ('airspring_integrator', 'recorder')]:
+        assert node in NODE_EXECUTABLES
 
 
 @pytest.mark.parametrize('package,name', NODE_EXECUTABLES)
-def test_node_executable_starts_and_joins_the_graph(package, name):
+def test_node_executable_starts_and_joins_the_graph(package, name, tmp_path):
     from rostest import ros_node, spin_until
 
     path = executable(package, name)
     assert path.parent == pathlib.Path(get_package_prefix(package)) / 'lib' / package
-    proc = NodeProcess(package, name)
+    required = {'recorder': ['-p', f'bag:={tmp_path / "bag"}']}
+    proc = NodeProcess(package, name, ros_args=required.get(name, []))
     try:
         with ros_node('probe_' + name) as (node, executor):
             seen = spin_until(executor, lambda: proc.poll() is not None
@@ -73,9 +78,11 @@ def test_node_executable_starts_and_joins_the_graph(package, name):
     assert code in (0, -2), f'{name} did not stop cleanly on SIGINT: exit {code}'
 
 
-def test_cli_executable_runs():
-    out = subprocess.run([str(executable('airspring_integrator', 'airspring')), '--help'],
+@pytest.mark.parametrize('tool', sorted(TOOLS))
+def test_cli_tools_run(tool):
+    out = subprocess.run([str(executable('airspring_integrator', tool)), '--help'],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
-    for sub in ('curve', 'simulate'):
-        assert sub in out.stdout
+    if tool == 'airspring':
+        for sub in ('curve', 'simulate', 'run', 'report', 'replay'):
+            assert sub in out.stdout

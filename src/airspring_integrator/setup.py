@@ -24,6 +24,9 @@ setup(
     entry_points={
         'console_scripts': [
             'airspring = airspring_integrator.cli:main',
+            'recorder = airspring_integrator.recorder_node:main',
+            'replay = airspring_integrator.replay:main',
+            'integrator = airspring_integrator.integrator_node:main',
         ],
     },
 )

@@ -21,6 +21,8 @@ setup(
     entry_points={
         'console_scripts': [
             'pressure_controller = airspring_rig_sim.pressure_controller_node:main',
+            'rig = airspring_rig_sim.rig_node:main',
+            'bellows = airspring_rig_sim.bellows_node:main',
         ],
     },
 )

@@ -5,7 +5,6 @@ Errors in what the user typed are one line on stderr and exit code 2, never a tr
 
 import argparse
 import csv
-import json
 import math
 import sys
 import warnings
@@ -15,6 +14,7 @@ import numpy as np
 from airspring_integrator import config
 from airspring_integrator.experiment import Experiment, spring_from, summary
 from airspring_integrator.newmark import AccuracyWarning
+from airspring_integrator.report import to_json
 from airspring_integrator.static import solve_displacement_controlled
 
 EXIT_USAGE = 2
@@ -22,28 +22,6 @@ EXIT_USAGE = 2
 
 class UsageError(Exception):
     """An error in the command line or its inputs: reported in one line, exit code 2."""
-
-
-def _jsonable(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
-def _dump_json(data) -> str:
-    def fix(obj):
-        if isinstance(obj, dict):
-            return {k: fix(v) for k, v in obj.items()}
-        if isinstance(obj, (list, tuple)):
-            return [fix(v) for v in obj]
-        if isinstance(obj, np.ndarray):
-            return [fix(float(v)) for v in obj]
-        if isinstance(obj, (np.floating,)):
-            return _jsonable(float(obj))
-        if isinstance(obj, (np.integer,)):
-            return int(obj)
-        return _jsonable(obj)
-    return json.dumps(fix(data))
 
 
 def _write_csv(path, columns: dict) -> None:
@@ -94,7 +72,7 @@ def cmd_curve(args) -> int:
         curve_plot(curves, args.plot, title=f'{p["case"] or p["model"]}: p0 = '
                    f'{p["p0_gauge"] / 1e5:g} bar gauge')
     if args.json:
-        print(_dump_json(data))
+        print(to_json(data))
     else:
         print(f'# {p["case"] or "custom"}: model {p["model"]}, p0 = {p["p0_gauge"]:g} Pa gauge, '
               f'n = {p["gamma"]:g}')
@@ -134,13 +112,71 @@ def cmd_simulate(args) -> int:
         out['case'] = p['case']
         out['series'] = {'t': series.t, 'u': series.u, 'v': series.v, 'a': series.a,
                          'r': series.r, 'k': series.k}
-        print(_dump_json(out))
+        print(to_json(out))
     else:
         print(f'case {p["case"] or "custom"}: {summ["steps"]} steps of {p["dt"]:g} s')
         for key, unit in (('peak_displacement', 'm'), ('time_of_peak', 's'), ('period', 's'),
                           ('peak_force', 'N'), ('k_min', 'N/m'), ('k_max', 'N/m')):
             print(f'  {key:18s} {summ[key]:.6g} {unit}')
     return 0
+
+
+SUMMARY_KEYS = ('peak_displacement', 'time_of_peak', 'period', 'peak_force', 'k_min', 'k_max',
+                'steps')
+
+
+def _print_summary(title: str, summ: dict) -> None:
+    print(title)
+    for key, unit in (('peak_displacement', 'm'), ('time_of_peak', 's'), ('period', 's'),
+                      ('peak_force', 'N'), ('k_min', 'N/m'), ('k_max', 'N/m')):
+        print(f'  {key:18s} {summ[key]:.6g} {unit}')
+    for key, unit in (('steps_per_second', 'steps/s'), ('ignored_messages', ''),
+                      ('final_state', ''), ('complete', ''), ('bag', '')):
+        if key in summ:
+            value = f'{summ[key]:.4g}' if isinstance(summ[key], float) else summ[key]
+            print(f'  {key:18s} {value} {unit}'.rstrip())
+
+
+def cmd_run(args) -> int:
+    from airspring_integrator.run import RunError, run
+
+    p = _params(args)
+    try:
+        summ = run(p, backend=args.backend, bag=args.bag, quiet=args.json)
+    except RunError as exc:
+        raise UsageError(str(exc)) from None
+    code = summ.pop('exit_code')
+    if args.json:
+        print(to_json(summ))
+    else:
+        _print_summary(f'case {p["case"] or "custom"} on the {args.backend} rig: '
+                       f'{summ["steps"]} steps, run directory {summ["run_dir"]}', summ)
+        if not summ['complete']:
+            print('  warning: the bag was not closed cleanly; the record is incomplete',
+                  file=sys.stderr)
+    if code == 0 and not summ['complete']:
+        return 1
+    return code
+
+
+def cmd_report(args) -> int:
+    from airspring_integrator.report import report
+
+    summ = report(args.bag, plot=args.plot)
+    if args.json:
+        print(to_json(summ))
+    else:
+        _print_summary(f'bag {args.bag}: case {summ["case"]}, {summ["steps"]} steps', summ)
+    return 0
+
+
+def cmd_replay(args) -> int:
+    from airspring_integrator import replay
+
+    argv = [args.bag, '--rate', str(args.rate)]
+    if args.topics:
+        argv += ['--topics', *args.topics]
+    return replay.main(argv)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -168,6 +204,30 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser('simulate', help='pure numerical Newmark solution of the test')
     common(p)
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser('run', help='pseudo-dynamic test: the node graph on a rig, recorded to '
+                                   'a bag')
+    p.add_argument('--case', help='case name (' + ', '.join(config.case_names())
+                   + ') or path to a case YAML file')
+    p.add_argument('--set', action='append', metavar='KEY=VALUE',
+                   help='override a parameter (repeatable), SI units')
+    p.add_argument('--backend', default='sim', help='rig backend: sim (default)')
+    p.add_argument('--bag', metavar='PATH', help='bag directory to create (refused if it exists;'
+                   ' default runs/<case>-<timestamp>/bag)')
+    p.add_argument('--json', action='store_true', help='print the summary as JSON')
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser('report', help='summary and plot of a recorded test, from its bag')
+    p.add_argument('bag', metavar='BAG')
+    p.add_argument('--json', action='store_true', help='print the summary as JSON')
+    p.add_argument('--plot', metavar='FILE.png', help='also write a PNG plot')
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser('replay', help='republish a bag on the ROS graph (like ros2 bag play)')
+    p.add_argument('bag', metavar='BAG')
+    p.add_argument('--rate', type=float, default=1.0, help='playback rate factor (default 1)')
+    p.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
+    p.set_defaults(func=cmd_replay)
     return parser
 
 

@@ -204,7 +204,11 @@ class NewmarkState:
         if missing:
             raise ValueError(f'state record is missing {missing}')
         n = data['n']
-        if isinstance(n, (bool, np.bool_)) or not float(n).is_integer() or n < 0:
+        try:
+            ok = not isinstance(n, (bool, np.bool_)) and float(n).is_integer() and n >= 0
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
             raise ValueError(f'n must be a non-negative integer, got {n!r}')
         units = {'t': 's', 'u': 'm', 'v': 'm/s', 'a': 'm/s^2', 'r': 'N', 'k': 'N/m'}
         values = {name: _real(name, data[name], unit) for name, unit in units.items()}
@@ -668,7 +672,8 @@ def _vertex(t, y, i):
 
 
 def summarize(series) -> dict:
-    '''Figures of a run: peak_displacement [m], time_of_peak [s], period [s] (mean spacing of
+    '''Figures of a run: peak_displacement [m], time_of_peak [s] (of the first peak reaching the
+    maximum), period [s] (mean spacing of
     successive displacement maxima above the mean, else of upward mean crossings; nan if
     fewer than two), peak_force [N], k_min, k_max [N/m], steps.
     Extrema are refined by parabolic interpolation, crossings by linear interpolation.
@@ -677,7 +682,13 @@ def summarize(series) -> dict:
     u = np.asarray(series.u, dtype=float)
     if t.ndim != 1 or u.shape != t.shape or t.size < 3:
         raise ValueError(f'series must be 1-D with at least 3 samples, got shape {u.shape}')
-    i = int(np.argmax(u))
+    # The first maximum that reaches the global one (to 1e-3 of the range): in an undamped run
+    # later peaks equal the first one up to round-off, and the first is the one to report.
+    span = float(u.max() - u.min())
+    near = np.flatnonzero(u >= u.max() - 1e-3 * span)
+    i = int(near[0])
+    while i + 1 < u.size and u[i + 1] > u[i]:
+        i += 1
     if 0 < i < u.size - 1:
         t_peak, u_peak = _vertex(t, u, i)
     else:

@@ -30,5 +30,9 @@ float64 stroke
 # Measured restoring force of the last committed step, compression positive [N].
 float64 force
 
+# Messages ignored so far: for a step other than the one awaited (stale or duplicate) or with a
+# non-finite value. They are counted, never used.
+uint64 ignored_messages
+
 # Why the state changed (empty while running normally).
 string reason

@@ -20,6 +20,12 @@ PRESSURE = 'pressure'
 STATUS = 'status'
 LIMIT_EVENT = 'limit_event'
 TEST_PARAMETERS = 'test_parameters'
+# Inside the simulated rig: the actuator's held stroke to the specimen, the specimen's force back.
+SPECIMEN_STROKE = 'specimen/stroke'
+SPECIMEN_FORCE = 'specimen/force'
+# Internal topics of the simulated rig: the stroke imposed on the simulated bellows and its force.
+SPECIMEN_STROKE = 'specimen/stroke'
+SPECIMEN_FORCE = 'specimen/force'
 
 # Commands and measurements: reliable, since a lost step handshake would stall the lockstep loop.
 # Volatile, because a node that joins late must never act on an old command (stale steps are
@@ -49,6 +55,33 @@ PARAMETERS_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
+# Every topic a test bag holds: (name, type 'pkg/msg/Type', QoS). The recorder subscribes to
+# these with the publishers' QoS; replay republishes with the same.
+RECORDED_TOPICS = (
+    (DISPLACEMENT_COMMAND, 'airspring_msgs/msg/DisplacementCommand', STEP_QOS),
+    (REACTION, 'airspring_msgs/msg/ReactionMeasurement', STEP_QOS),
+    (PRESSURE_SETPOINT, 'airspring_msgs/msg/PressureSetpoint', STEP_QOS),
+    (PRESSURE, 'airspring_msgs/msg/PressureMeasurement', STEP_QOS),
+    (STATUS, 'airspring_msgs/msg/TestStatus', LATCHED_QOS),
+    (LIMIT_EVENT, 'airspring_msgs/msg/LimitEvent', LATCHED_QOS),
+    (TEST_PARAMETERS, 'std_msgs/msg/String', PARAMETERS_QOS),
+    (SPECIMEN_STROKE, 'airspring_msgs/msg/DisplacementCommand', STEP_QOS),
+    (SPECIMEN_FORCE, 'airspring_msgs/msg/ReactionMeasurement', STEP_QOS),
+)
+
+# Every topic of a test, as recorded to its bag: (name, type, QoS).
+RECORDED_TOPICS = (
+    (DISPLACEMENT_COMMAND, 'airspring_msgs/msg/DisplacementCommand', STEP_QOS),
+    (PRESSURE_SETPOINT, 'airspring_msgs/msg/PressureSetpoint', STEP_QOS),
+    (REACTION, 'airspring_msgs/msg/ReactionMeasurement', STEP_QOS),
+    (PRESSURE, 'airspring_msgs/msg/PressureMeasurement', STEP_QOS),
+    (SPECIMEN_STROKE, 'airspring_msgs/msg/DisplacementCommand', STEP_QOS),
+    (SPECIMEN_FORCE, 'airspring_msgs/msg/ReactionMeasurement', STEP_QOS),
+    (STATUS, 'airspring_msgs/msg/TestStatus', LATCHED_QOS),
+    (LIMIT_EVENT, 'airspring_msgs/msg/LimitEvent', LATCHED_QOS),
+    (TEST_PARAMETERS, 'std_msgs/msg/String', PARAMETERS_QOS),
+)
+
 EXIT_OK = 0
 EXIT_ABORTED = 1
 EXIT_BAD_PARAMETER = 2
@@ -63,7 +96,7 @@ class NodeExit(Exception):
 
 
 def spin(node: Node) -> None:
-    """Spin one node until shutdown.
+    """Spin one node until shutdown, or until the node sets its `finished` attribute.
 
     Uses the events executor through `spin_once` (about twice the lockstep rate of the
     single-threaded executor on the build machines; its `spin()` is broken in rclpy 7.1.6).
@@ -76,7 +109,7 @@ def spin(node: Node) -> None:
         executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        while rclpy.ok():
+        while rclpy.ok() and not getattr(node, 'finished', False):
             executor.spin_once(timeout_sec=0.1)
     finally:
         executor.remove_node(node)

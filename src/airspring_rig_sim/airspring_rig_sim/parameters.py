@@ -77,6 +77,12 @@ def table_by_name(*tables: Sequence[Param]) -> dict:
     return out
 
 
+def pick(table: Sequence[Param], *names: str) -> tuple:
+    """The parameters of `table` with the given names, in that order."""
+    by_name = {p.name: p for p in table}
+    return tuple(by_name[n] for n in names)
+
+
 def resolve(table: Mapping[str, Param], values: Mapping[str, Any]) -> dict:
     """Defaults of `table` overridden by `values`, every value checked; unknown names refused."""
     unknown = sorted(set(values) - set(table))
@@ -104,4 +110,33 @@ SPRING_PARAMETERS = (
     Param('table', SPRING_DEFAULTS['table'], '', 'CSV volume/force table for model table'),
     Param('include_shell', SPRING_DEFAULTS['include_shell'], '',
           'add the shell structural stiffness in parallel (membrane models)'),
+)
+
+# The simulated test machine (rig node).
+RIG_PARAMETERS = (
+    Param('rate_limit', 0.05, 'm/s', 'actuator speed limit', low=1e-9),
+    Param('settle_time', 0.05, 's', 'actuator settling time after a move', low=0.0),
+    Param('time_scale', 0.0, 's/s', 'wall-clock seconds per simulated second of actuator moves '
+          'and pressure settling (0 answers as fast as the graph allows)', low=0.0, high=10.0),
+    Param('lvdt_resolution', 0.0, 'm', 'LVDT resolution (the paper\'s: 5e-6)', low=0.0),
+    Param('lvdt_noise', 0.0, 'm', 'LVDT noise, standard deviation', low=0.0),
+    Param('load_cell_noise', 0.0, 'N', 'load-cell noise, standard deviation', low=0.0),
+    Param('load_cell_bias', 0.0, 'N', 'error injection: load-cell bias'),
+    Param('load_cell_capacity', 50000.0, 'N', 'load-cell capacity (the paper\'s machine: 50 kN)',
+          low=1e-9),
+    Param('delay', 0.0, 's', 'error injection: extra wall-clock delay before each reaction',
+          low=0.0, high=60.0),
+    Param('undershoot', 0.0, '1', 'error injection: fraction of each move not done', low=0.0,
+          high=0.99),
+    Param('seed', 0, '', 'seed of the noise generator'),
+)
+
+# The simulated pressure regulator (pressure_controller node); it also takes p0_gauge and
+# time_scale from the tables above.
+REGULATOR_PARAMETERS = (
+    Param('time_constant', 0.2, 's', 'first-order time constant of the pressure response',
+          low=1e-6),
+    Param('tolerance', 1.0, 'Pa', 'settled band around the set-point', low=1e-9),
+    Param('max_settle_time', 10.0, 's', 'report unsettled after this long', low=1e-6),
+    Param('max_pressure_gauge', 1.0e6, 'Pa', 'supply limit of the regulator, gauge', low=1.0),
 )

@@ -10,21 +10,11 @@ from airspring_msgs.msg import PressureMeasurement, PressureSetpoint
 from rclpy.node import Node
 
 from airspring_rig_sim import graph
-from airspring_rig_sim.parameters import Param
+from airspring_rig_sim.parameters import (REGULATOR_PARAMETERS, RIG_PARAMETERS,
+                                          SPRING_PARAMETERS, pick)
 from airspring_rig_sim.ros_params import declare
 from airspring_rig_sim.regulator import FirstOrderRegulator
 
-PARAMETERS = (
-    Param('time_constant', 0.2, 's', 'first-order time constant of the pressure response',
-          low=1e-6),
-    Param('tolerance', 1.0, 'Pa', 'settled band around the set-point', low=1e-9),
-    Param('max_settle_time', 10.0, 's', 'report unsettled after this long', low=1e-6),
-    Param('initial_pressure_gauge', 200000.0, 'Pa', 'bellows pressure before the first set-point,'
-          ' gauge', low=-101325.0),
-    Param('max_pressure_gauge', 1.0e6, 'Pa', 'supply limit of the regulator, gauge', low=1.0),
-    Param('time_scale', 0.0, 's/s', 'wall-clock seconds per simulated settling second',
-          low=0.0, high=10.0),
-)
 
 
 class PressureControllerNode(Node):
@@ -32,11 +22,12 @@ class PressureControllerNode(Node):
 
     def __init__(self):
         super().__init__('pressure_controller')
-        cfg = declare(self, PARAMETERS)
+        cfg = declare(self, (*REGULATOR_PARAMETERS, *pick(SPRING_PARAMETERS, 'p0_gauge'),
+                             *pick(RIG_PARAMETERS, 'time_scale')))
         self._regulator = FirstOrderRegulator(
             time_constant=cfg['time_constant'], tolerance=cfg['tolerance'],
             max_settle_time=cfg['max_settle_time'],
-            initial_pressure_gauge=cfg['initial_pressure_gauge'],
+            initial_pressure_gauge=cfg['p0_gauge'],
             max_pressure_gauge=cfg['max_pressure_gauge'])
         self._time_scale = cfg['time_scale']
         self._last = None  # (step, PressureMeasurement) of the last answered set-point

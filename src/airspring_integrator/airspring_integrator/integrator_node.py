@@ -1,0 +1,217 @@
+"""The integrator node: the virtual structure of a pseudo-dynamic test (paper Fig. 7).
+
+It declares the test as ROS parameters (config.PARAMETERS: the same names as `airspring --set`),
+runs the lockstep loop of `loop.PseudoDynamicLoop` and publishes what it decides: for each step the
+displacement command and the gas-law pressure set-point, then, once the reaction and the pressure
+of that step are in, the status. Services start_test, pause_test, resume_test and abort_test
+(std_srvs/Trigger). A watchdog timer holds the test (re-sending the awaited command) when no
+measurement arrives in `step_timeout` and aborts after `abort_timeout`. When the test ends the node
+publishes DONE (or ABORTED), waits for the status to be acknowledged, and exits with 0 (1 on
+abort). No callback blocks; the loop is driven by message arrivals.
+"""
+
+import json
+import time
+
+from airspring_msgs.msg import (DisplacementCommand, LimitEvent, PressureMeasurement,
+                                PressureSetpoint, ReactionMeasurement, TestStatus)
+from rclpy.duration import Duration
+from rclpy.node import Node
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from airspring_integrator import config, loop
+from airspring_rig_sim import graph
+from airspring_rig_sim.ros_params import declare
+
+SOFTWARE_VERSION = '0.1.0'
+
+
+class IntegratorNode(Node):
+    """Runs one pseudo-dynamic test and exits."""
+
+    def __init__(self):
+        super().__init__('integrator')
+        params = declare(self, tuple(config.PARAMETERS.values()))
+        self.loop = loop.PseudoDynamicLoop(params)
+        self.params = params
+        self.finished = False
+        self.exit_code = graph.EXIT_OK
+        self._sent_at = None
+        self._held_since = None
+        self._sent_step = None
+        self._ready_since = None
+        self._wait_for = [n.strip() for n in params['wait_for_nodes'].split(',') if n.strip()]
+
+        self._cmd_pub = self.create_publisher(DisplacementCommand, graph.DISPLACEMENT_COMMAND,
+                                              graph.STEP_QOS)
+        self._sp_pub = self.create_publisher(PressureSetpoint, graph.PRESSURE_SETPOINT,
+                                             graph.STEP_QOS)
+        self._status_pub = self.create_publisher(TestStatus, graph.STATUS, graph.LATCHED_QOS)
+        self._limit_pub = self.create_publisher(LimitEvent, graph.LIMIT_EVENT,
+                                                graph.LATCHED_QOS)
+        params_pub = self.create_publisher(String, graph.TEST_PARAMETERS, graph.PARAMETERS_QOS)
+        params_pub.publish(String(data=json.dumps(
+            {**params, 'software_version': SOFTWARE_VERSION}, sort_keys=True)))
+        self.create_subscription(ReactionMeasurement, graph.REACTION, self._on_reaction,
+                                 graph.STEP_QOS)
+        self.create_subscription(PressureMeasurement, graph.PRESSURE, self._on_pressure,
+                                 graph.STEP_QOS)
+        self.create_service(Trigger, 'start_test', self._srv_start)
+        self.create_service(Trigger, 'pause_test', self._srv_pause)
+        self.create_service(Trigger, 'resume_test', self._srv_resume)
+        self.create_service(Trigger, 'abort_test', self._srv_abort)
+        self.create_subscription(TestStatus, graph.STATUS, self._on_foreign_status,
+                                 graph.LATCHED_QOS)
+        self._timer = self.create_timer(0.05, self._tick)
+        self._publish_status()
+
+    # ----- message handlers ------------------------------------------------------------------
+    def _on_reaction(self, msg: ReactionMeasurement) -> None:
+        self._after(self.loop.on_reaction(msg.step, msg.stroke, msg.force))
+
+    def _on_pressure(self, msg: PressureMeasurement) -> None:
+        self._after(self.loop.on_pressure(msg.step, msg.pressure_gauge, msg.settled))
+
+    def _on_foreign_status(self, msg: TestStatus) -> None:
+        # An abort published by any other node of the test stops this one too.
+        if msg.state == TestStatus.STATE_ABORTED and self.loop.state not in (loop.ABORTED,
+                                                                           loop.DONE):
+            self.loop.abort(f'aborted by another node: {msg.reason}')
+            self._after(None)
+
+    def _after(self, command) -> None:
+        """Publish what the loop decided after a message or an operator action."""
+        if command is not None:
+            self._send(command)
+            self._publish_status()
+        elif self.loop.last is not None and self.loop.command is not None and \
+                self.loop.last.step == self.loop.command.step:
+            self._publish_status()  # the step completed without a new command (done/paused/trip)
+        if self.loop.trip is not None and not getattr(self, '_trip_published', False):
+            self._publish_limit(self.loop.trip)
+        if self.loop.state in (loop.DONE, loop.ABORTED):
+            self._finish()
+
+    def _send(self, cmd: loop.Command) -> None:
+        stamp = self.get_clock().now().to_msg()
+        out = DisplacementCommand(step=cmd.step, time=cmd.time, stroke=cmd.stroke)
+        out.header.stamp = stamp
+        sp = PressureSetpoint(step=cmd.step, pressure_gauge=cmd.pressure_gauge)
+        sp.header.stamp = stamp
+        self._sp_pub.publish(sp)
+        self._cmd_pub.publish(out)
+        self._sent_at = time.monotonic()
+        if cmd.step != self._sent_step:  # a new step, not a watchdog repeat
+            self._sent_step = cmd.step
+            self._held_since = self._sent_at
+
+    def _publish_status(self) -> None:
+        msg = TestStatus(state=self.loop.state, ignored_messages=self.loop.ignored,
+                         reason=self.loop.reason)
+        last = self.loop.last
+        if last is not None:
+            msg.step, msg.time, msg.stroke, msg.force = last.step, last.time, last.stroke, \
+                last.force
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._status_pub.publish(msg)
+
+    def _publish_limit(self, trip: loop.LimitTrip) -> None:
+        self._trip_published = True
+        msg = LimitEvent(step=trip.step, limit=trip.limit, value=float(trip.value),
+                         threshold=float(trip.threshold),
+                         action=LimitEvent.ACTION_HOLD if trip.hold else LimitEvent.ACTION_ABORT,
+                         reason=trip.reason)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._limit_pub.publish(msg)
+        self.get_logger().error(trip.reason)
+
+    def _finish(self) -> None:
+        if self.finished:
+            return
+        self._publish_status()
+        self._status_pub.wait_for_all_acked(Duration(seconds=2.0))
+        self.exit_code = graph.EXIT_OK if self.loop.state == loop.DONE else graph.EXIT_ABORTED
+        self.get_logger().info(f'test {loop.STATE_NAMES[self.loop.state]}: {self.loop.reason}; '
+                               f'{self.loop.ignored} ignored messages')
+        self.finished = True
+
+    # ----- timer: autostart and watchdog -----------------------------------------------------
+    def _peers_ready(self) -> bool:
+        names = set(self.get_node_names())
+        if not all(n in names for n in self._wait_for):
+            return False
+        recorder = 'recorder' in self._wait_for
+        expect = {
+            graph.DISPLACEMENT_COMMAND: ('rig' in self._wait_for) + recorder,
+            graph.PRESSURE_SETPOINT: ('pressure_controller' in self._wait_for) + recorder,
+            graph.REACTION: 1 + recorder,
+            graph.PRESSURE: 1 + ('bellows' in self._wait_for) + recorder,
+            graph.SPECIMEN_STROKE: ('bellows' in self._wait_for) * (1 + recorder),
+            graph.SPECIMEN_FORCE: ('bellows' in self._wait_for) * (1 + recorder),
+        }
+        return all(self.count_subscribers(t) >= n for t, n in expect.items())
+
+    def _tick(self) -> None:
+        now = time.monotonic()
+        state = self.loop.state
+        if state == loop.IDLE and self.params['autostart']:
+            if not self._peers_ready():
+                self._ready_since = None
+            elif self._ready_since is None:
+                self._ready_since = now
+            elif now - self._ready_since > 0.5:  # let endpoint matching settle
+                self._after(self.loop.start())
+            return
+        awaiting = self.loop.command is not None and (
+            self.loop.last is None or self.loop.last.step != self.loop.command.step)
+        if state not in (loop.RUNNING, loop.HOLDING) or not awaiting or self._sent_at is None:
+            return
+        waited = now - self._sent_at
+        total = now - self._held_since
+        if total > self.params['abort_timeout']:
+            self.loop.abort(f'watchdog: no measurement for step {self.loop.command.step} in '
+                            f'{total:.1f} s (abort_timeout {self.params["abort_timeout"]} s)')
+            self.loop.trip = loop.LimitTrip(self.loop.command.step, 'abort_timeout', total,
+                                            self.params['abort_timeout'], False, self.loop.reason)
+            self._after(None)
+        elif waited > self.params['step_timeout']:
+            if state == loop.RUNNING:
+                self.loop.hold(f'watchdog: no measurement for step {self.loop.command.step} in '
+                               f'{waited:.1f} s; holding and re-sending')
+                self.get_logger().warn(self.loop.reason)
+                self._publish_status()
+            self._send(self.loop.command)  # idempotent: the rig answers a repeat, never re-applies
+
+    # ----- services --------------------------------------------------------------------------
+    def _service(self, response, action):
+        try:
+            command = action()
+        except RuntimeError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        self._after(command)
+        self._publish_status()
+        response.success = True
+        response.message = f'test is {loop.STATE_NAMES[self.loop.state]}'
+        return response
+
+    def _srv_start(self, request, response):
+        return self._service(response, self.loop.start)
+
+    def _srv_pause(self, request, response):
+        return self._service(response, self.loop.pause)
+
+    def _srv_resume(self, request, response):
+        return self._service(response, self.loop.resume)
+
+    def _srv_abort(self, request, response):
+        return self._service(response, lambda: self.loop.abort('aborted by operator'))
+
+
+def main(args=None):
+    raise SystemExit(graph.run_node(IntegratorNode, args=args))
+
+
+if __name__ == '__main__':
+    main()

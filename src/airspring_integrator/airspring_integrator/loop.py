@@ -1,0 +1,234 @@
+"""The lockstep pseudo-dynamic loop as a state machine (no ROS).
+
+One step: the loop proposes the stroke of step n and its gas-law pressure set-point; the rig holds
+the stroke and measures the reaction, the regulator settles the pressure; when both measurements
+of step n are in, the Newmark stepper commits the measured restoring force and the loop proposes
+step n + 1. A measurement for any other step, or with a non-finite value, is ignored and counted.
+Safety limits are checked before a command exists, so an offending command is never sent.
+
+Step 0 is the initial hold at u0: its measured force is the static preload, the reference that
+later readings are taken relative to (see experiment.py).
+"""
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+from airspring_integrator.experiment import Experiment
+
+IDLE, RUNNING, PAUSED, HOLDING, ABORTED, DONE = range(6)
+STATE_NAMES = ('IDLE', 'RUNNING', 'PAUSED', 'HOLDING', 'ABORTED', 'DONE')
+
+LIMITS = (  # (parameter, unit)
+    ('max_stroke', 'm'),
+    ('max_stroke_increment', 'm'),
+    ('max_force', 'N'),
+    ('max_pressure', 'Pa gauge'),
+)
+
+
+@dataclass
+class Command:
+    """What is sent for one step: index, virtual time [s], stroke [m], set-point [Pa gauge]."""
+
+    step: int
+    time: float
+    stroke: float
+    pressure_gauge: float
+
+
+@dataclass
+class LimitTrip:
+    """A limit that stopped the loop."""
+
+    step: int
+    limit: str
+    value: float
+    threshold: float
+    hold: bool
+    reason: str
+
+
+@dataclass
+class Committed:
+    """One committed step as recorded: index, time [s], stroke [m], measured force [N] and the
+    restoring force used by the integrator [N], pressures [Pa gauge]."""
+
+    step: int
+    time: float
+    stroke: float
+    measured_stroke: float
+    force: float
+    restoring: float
+    pressure_setpoint: float
+    pressure: float
+
+
+@dataclass
+class _Awaited:
+    reaction: Optional[tuple] = None
+    pressure: Optional[tuple] = None
+
+
+class PseudoDynamicLoop:
+    """The test's state machine; the node feeds it messages and publishes what it returns.
+
+    :param params: resolved test parameters (config.test_parameters)
+    """
+
+    def __init__(self, params: dict):
+        self.params = dict(params)
+        self.experiment = Experiment(self.params)
+        self.n_steps = self.experiment.n_steps
+        self.state = IDLE
+        self.reason = ''
+        self.ignored = 0
+        self.unsettled = 0
+        self.command: Optional[Command] = None
+        self.stepper = None
+        self.reference_force = None
+        self.last: Optional[Committed] = None
+        self.trip: Optional[LimitTrip] = None
+        self._awaited = _Awaited()
+        self._pause_requested = False
+
+    # ----- operator actions ------------------------------------------------------------------
+    def start(self) -> Optional[Command]:
+        """Start the test: returns the command of step 0 (the hold at u0)."""
+        if self.state != IDLE:
+            raise RuntimeError(f'cannot start: test is {STATE_NAMES[self.state]}')
+        self.state = RUNNING
+        u0 = self.experiment.u0
+        return self._issue(Command(0, 0.0, u0, self.experiment.pressure_setpoint(u0)))
+
+    def pause(self) -> None:
+        """Pause at the next step boundary (the awaited step is completed first)."""
+        if self.state not in (RUNNING, PAUSED):
+            raise RuntimeError(f'cannot pause: test is {STATE_NAMES[self.state]}')
+        self._pause_requested = True
+
+    def resume(self) -> Optional[Command]:
+        """Resume a paused or holding test; returns the command to send (or None)."""
+        if self.state == RUNNING and self._pause_requested:
+            self._pause_requested = False
+            return None
+        if self.state == HOLDING and self.command is not None and self.trip is None:
+            self.state = RUNNING  # watchdog hold: the awaited step is still outstanding
+            return self.command
+        if self.state not in (PAUSED, HOLDING):
+            raise RuntimeError(f'cannot resume: test is {STATE_NAMES[self.state]}')
+        self._pause_requested = False
+        self.state = RUNNING
+        self.trip = None
+        return self._propose()
+
+    def abort(self, reason: str) -> None:
+        if self.state in (DONE, ABORTED):
+            return
+        self.state = ABORTED
+        self.reason = reason
+
+    def hold(self, reason: str) -> None:
+        """Hold the awaited step (watchdog): nothing new is commanded until it is answered."""
+        if self.state == RUNNING:
+            self.state = HOLDING
+            self.reason = reason
+
+    # ----- measurements ----------------------------------------------------------------------
+    def _accept(self, step: int, values) -> bool:
+        if (self.command is None or self.state not in (RUNNING, HOLDING)
+                or step != self.command.step or not all(math.isfinite(v) for v in values)):
+            self.ignored += 1
+            return False
+        return True
+
+    def on_reaction(self, step: int, stroke: float, force: float) -> Optional[Command]:
+        """A ReactionMeasurement; returns the next command when the step completes."""
+        if not self._accept(step, (stroke, force)) or self._awaited.reaction is not None:
+            if self._awaited.reaction is not None and step == getattr(self.command, 'step', -1):
+                self.ignored += 1
+            return None
+        self._awaited.reaction = (stroke, force)
+        return self._maybe_commit()
+
+    def on_pressure(self, step: int, pressure_gauge: float, settled: bool) -> Optional[Command]:
+        """A PressureMeasurement; returns the next command when the step completes."""
+        if not self._accept(step, (pressure_gauge,)) or self._awaited.pressure is not None:
+            if self._awaited.pressure is not None and step == getattr(self.command, 'step', -1):
+                self.ignored += 1
+            return None
+        if not settled:
+            self.unsettled += 1
+        self._awaited.pressure = (pressure_gauge, settled)
+        return self._maybe_commit()
+
+    # ----- internals -------------------------------------------------------------------------
+    def _maybe_commit(self) -> Optional[Command]:
+        if self._awaited.reaction is None or self._awaited.pressure is None:
+            return None
+        (stroke_m, force), (pressure, _) = self._awaited.reaction, self._awaited.pressure
+        cmd = self.command
+        trip = self._check('max_force', abs(force), cmd.step)
+        if cmd.step == 0:
+            self.reference_force = force
+            self.stepper = self.experiment.stepper(r0=0.0)
+            restoring = 0.0
+        else:
+            restoring = force - self.reference_force
+            self.stepper.commit(restoring)
+        self.last = Committed(cmd.step, cmd.time, cmd.stroke, stroke_m, force, restoring,
+                              cmd.pressure_gauge, pressure)
+        if self.state == HOLDING and self.trip is None:
+            self.state = RUNNING
+            self.reason = ''
+        if trip is not None:
+            return self._trip(trip)
+        if cmd.step >= self.n_steps:
+            self.state = DONE
+            self.reason = f'{self.n_steps} steps done'
+            return None
+        if self._pause_requested:
+            self._pause_requested = False
+            self.state = PAUSED
+            self.reason = f'paused after step {cmd.step}'
+            return None
+        return self._propose()
+
+    def _propose(self) -> Optional[Command]:
+        u = self.stepper.propose()
+        step = self.last.step + 1
+        t = self.stepper.state.t + self.experiment.dt
+        for trip in (self._check('max_stroke', abs(u), step),
+                     self._check('max_stroke_increment', abs(u - self.last.stroke), step)):
+            if trip is not None:
+                return self._trip(trip)
+        try:
+            p = self.experiment.pressure_setpoint(u)
+        except ValueError as exc:
+            return self._trip(LimitTrip(step, 'model', u, math.nan, False,
+                                        f'step {step}: stroke {u:.6g} m: {exc}'))
+        trip = self._check('max_pressure', abs(p), step)
+        if trip is not None:
+            return self._trip(trip)
+        return self._issue(Command(step, t, u, p))
+
+    def _issue(self, cmd: Command) -> Command:
+        self.command = cmd
+        self._awaited = _Awaited()
+        return cmd
+
+    def _check(self, limit: str, value: float, step: int) -> Optional[LimitTrip]:
+        threshold = self.params[limit]
+        if value <= threshold:
+            return None
+        unit = dict(LIMITS)[limit]
+        hold = self.params[f'{limit}_policy'] == 'hold'
+        return LimitTrip(step, limit, value, threshold, hold,
+                         f'{limit} exceeded at step {step}: {value:.6g} {unit} > '
+                         f'{threshold:.6g} {unit}')
+
+    def _trip(self, trip: LimitTrip) -> None:
+        self.trip = trip
+        self.reason = trip.reason
+        self.state = HOLDING if trip.hold else ABORTED
+        return None

@@ -1,0 +1,91 @@
+"""The `recorder` node: writes every airspring topic of a test into one bag.
+
+Subscribes raw (CDR bytes, no deserialization) to each topic of `graph.RECORDED_TOPICS` with the
+publishers' QoS and stores the bytes unchanged, stamped with the receive time, under the topic's
+resolved (absolute) name, as `ros2 bag record` does. With the default sqlite3 storage every
+message is committed as it arrives, so a SIGKILL loses at most the message in flight; SIGINT or
+SIGTERM closes the bag cleanly. The test_parameters message also goes into the bag's custom_data.
+"""
+
+import importlib
+import json
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import String
+
+from airspring_integrator.bag import (KEY_SOFTWARE_VERSION, KEY_TEST_PARAMETERS, STORAGES,
+                                      BagWriter)
+from airspring_rig_sim.graph import RECORDED_TOPICS, TEST_PARAMETERS, run_node
+
+
+def message_class(type_name: str):
+    """The rclpy message class for 'pkg/msg/Type'."""
+    package, kind, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+class Recorder(Node):
+    """Records RECORDED_TOPICS into the bag given by parameter `bag`."""
+
+    def __init__(self):
+        super().__init__('recorder')
+        self.declare_parameter('bag', '', ParameterDescriptor(
+            description='output bag directory; must not exist', read_only=True))
+        self.declare_parameter('storage', 'sqlite3', ParameterDescriptor(
+            description='storage plugin: sqlite3 (kill-safe) or mcap', read_only=True))
+        path = self.get_parameter('bag').value
+        storage = self.get_parameter('storage').value
+        if not path:
+            raise ValueError('parameter bag (output directory) is required')
+        if storage not in STORAGES:
+            raise ValueError(f'parameter storage must be one of {", ".join(STORAGES)}, '
+                             f'not {storage!r}')
+        try:
+            self.writer = BagWriter(path, storage)
+        except FileExistsError as exc:
+            raise ValueError(str(exc)) from None
+        if storage == 'mcap':
+            self.get_logger().warn('mcap bags are readable only if the recorder is closed '
+                                   'cleanly; use storage sqlite3 to survive a crash')
+        self._subscriptions_by_topic = {}
+        for name, type_name, qos in RECORDED_TOPICS:
+            topic = self.resolve_topic_name(name)
+            self._subscriptions_by_topic[topic] = self.create_subscription(
+                message_class(type_name), name,
+                self._callback(topic, type_name, qos, name == TEST_PARAMETERS), qos, raw=True)
+        self.get_logger().info(f'recording {len(RECORDED_TOPICS)} topics to {path} ({storage})')
+
+    def _callback(self, topic, type_name, qos, is_parameters):
+        def callback(data: bytes) -> None:
+            self.writer.write(topic, type_name, qos, self.get_clock().now().nanoseconds, data)
+            if is_parameters:
+                self._store_parameters(data)
+        return callback
+
+    def _store_parameters(self, data: bytes) -> None:
+        text = deserialize_message(data, String).data
+        self.writer.set_custom_data(KEY_TEST_PARAMETERS, text)
+        try:
+            version = json.loads(text).get(KEY_SOFTWARE_VERSION)
+        except (json.JSONDecodeError, AttributeError):
+            self.get_logger().warn('test_parameters is not a JSON object')
+            return
+        if version is not None:
+            self.writer.set_custom_data(KEY_SOFTWARE_VERSION, str(version))
+
+    def destroy_node(self):
+        writer = getattr(self, 'writer', None)
+        if writer is not None:
+            writer.close()
+            self.get_logger().info(f'closed {writer.path}: {writer.message_count} messages')
+        super().destroy_node()
+
+
+def main(args=None) -> int:
+    return run_node(Recorder, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,101 @@
+"""Replaying a test bag onto the ROS graph, like `ros2 bag play`.
+
+Every message is republished as the recorded CDR bytes (`Publisher.publish(bytes)`) on its
+recorded topic, with the recorded inter-message timing divided by `rate`, each topic with its QoS
+from `graph.RECORDED_TOPICS` (topics not listed there: reliable, volatile, depth 10).
+"""
+
+import argparse
+import sys
+import time
+from typing import Optional, Sequence
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.qos import QoSProfile
+from rclpy.utilities import remove_ros_args
+
+from airspring_integrator.bag import find_topic, read_raw
+from airspring_integrator.recorder_node import message_class
+from airspring_rig_sim.graph import RECORDED_TOPICS
+
+DISCOVERY_WAIT = 1.0  # [s] before the first message, so subscribers can match
+
+
+def _qos(topic: str):
+    for name, _, qos in RECORDED_TOPICS:
+        if find_topic([topic], name) is not None:
+            return qos
+    return QoSProfile(depth=10)
+
+
+def replay(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None,
+           args: Optional[Sequence[str]] = None, discovery_wait: float = DISCOVERY_WAIT) -> int:
+    """Republish the messages of `bag` with their timing scaled by `rate`; returns the count.
+
+    :param bag: bag directory.
+    :param rate: playback rate (2.0: twice as fast); must be positive.
+    :param topics: only these topics (relative or absolute names); None: all.
+    :param args: ROS arguments for the node (e.g. ['--ros-args', '-r', '__ns:=/cell2']).
+    :param discovery_wait: time given to discovery before the first message [s].
+    :raises FileNotFoundError, ValueError: no bag, bad bag, unknown topic, bad rate.
+    """
+    if not rate > 0:
+        raise ValueError(f'rate must be positive, got {rate}')
+    messages = read_raw(bag, topics)
+    context = rclpy.Context()
+    rclpy.init(args=args, context=context)
+    node = rclpy.create_node('replay', context=context)
+    published = 0
+    try:
+        publishers = {}
+        for topic, type_name, _, _ in messages:
+            if topic not in publishers:
+                publishers[topic] = node.create_publisher(message_class(type_name), topic,
+                                                          _qos(topic))
+        node.get_logger().info(f'replaying {len(messages)} messages on {len(publishers)} topics '
+                               f'from {bag} at rate {rate}')
+        time.sleep(discovery_wait)
+        if messages:
+            t0_bag = messages[0][2]
+            t0 = time.monotonic()
+            for topic, _, stamp, data in messages:
+                if not context.ok():
+                    break
+                due = t0 + (stamp - t0_bag) * 1e-9 / rate
+                while context.ok() and (delay := due - time.monotonic()) > 0:
+                    time.sleep(min(delay, 0.1))  # short naps: a shutdown is noticed quickly
+                if not context.ok():
+                    break
+                publishers[topic].publish(data)
+                published += 1
+        for publisher in publishers.values():
+            if context.ok():  # reliable topics: let the last messages reach the subscribers
+                publisher.wait_for_all_acked(Duration(seconds=2.0))
+        node.get_logger().info(f'replayed {published} messages')
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return published
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Console script: `replay BAG [--rate X] [--topics T ...] [--ros-args ...]`."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = argparse.ArgumentParser(prog='replay', description='Replay an airspring test bag.')
+    parser.add_argument('bag', metavar='BAG', help='bag directory')
+    parser.add_argument('--rate', type=float, default=1.0, help='playback rate (default 1.0)')
+    parser.add_argument('--topics', nargs='+', metavar='T', help='only these topics')
+    options = parser.parse_args(remove_ros_args(['replay', *argv])[1:])
+    try:
+        replay(options.bag, options.rate, options.topics, args=['replay', *argv])
+    except (FileNotFoundError, ValueError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,101 @@
+"""Simulated test machine node: actuator, LVDT and load cell around the specimen.
+
+For each DisplacementCommand of step n the actuator moves to the stroke and holds it; the held
+stroke goes to the specimen (`specimen/stroke`), whose restoring force comes back on
+`specimen/force`; the LVDT and load-cell readings are published as the ReactionMeasurement of step
+n. A repeated command for the step in progress is forwarded again (the specimen may have joined
+late); a repeated command for the last answered step is answered again, never re-applied; older
+steps are stale and ignored. Callbacks never block: delays are one-shot timers.
+"""
+
+import math
+
+import numpy as np
+from airspring_msgs.msg import DisplacementCommand, ReactionMeasurement
+from rclpy.node import Node
+
+from airspring_rig_sim import graph
+from airspring_rig_sim.parameters import RIG_PARAMETERS
+from airspring_rig_sim.rig_model import Actuator, Sensor
+from airspring_rig_sim.ros_params import declare
+
+
+
+class RigNode(Node):
+    """The simulated test machine."""
+
+    def __init__(self):
+        super().__init__('rig')
+        cfg = declare(self, RIG_PARAMETERS)
+        rng = np.random.default_rng(cfg['seed'])
+        self._actuator = Actuator(cfg['rate_limit'], cfg['settle_time'], cfg['undershoot'])
+        self._lvdt = Sensor('lvdt', 'm', cfg['lvdt_noise'], 0.0, cfg['lvdt_resolution'], rng=rng)
+        self._cell = Sensor('load_cell', 'N', cfg['load_cell_noise'], cfg['load_cell_bias'], 0.0,
+                            cfg['load_cell_capacity'], rng=rng)
+        self._time_scale = cfg['time_scale']
+        self._delay = cfg['delay']
+        self._pending = None   # (step, DisplacementCommand to the specimen, wall delay [s])
+        self._answered = None  # (step, ReactionMeasurement)
+        self._timer = None
+        self.ignored = 0
+        self._to_specimen = self.create_publisher(DisplacementCommand, graph.SPECIMEN_STROKE,
+                                                  graph.STEP_QOS)
+        self._reaction = self.create_publisher(ReactionMeasurement, graph.REACTION,
+                                               graph.STEP_QOS)
+        self.create_subscription(DisplacementCommand, graph.DISPLACEMENT_COMMAND,
+                                 self._on_command, graph.STEP_QOS)
+        self.create_subscription(ReactionMeasurement, graph.SPECIMEN_FORCE, self._on_force,
+                                 graph.STEP_QOS)
+
+    def _on_command(self, msg: DisplacementCommand) -> None:
+        if self._answered is not None and msg.step == self._answered[0]:
+            self._reaction.publish(self._answered[1])
+            return
+        if self._pending is not None and msg.step == self._pending[0]:
+            self._to_specimen.publish(self._pending[1])
+            return
+        if ((self._answered is not None and msg.step < self._answered[0])
+                or not math.isfinite(msg.stroke)):
+            self.ignored += 1
+            self.get_logger().warn(f'ignored command for step {msg.step} '
+                                   f'(stroke {msg.stroke} m)')
+            return
+        hold = self._actuator.move(msg.stroke)
+        out = DisplacementCommand(step=msg.step, time=msg.time, stroke=hold.stroke)
+        out.header.stamp = self.get_clock().now().to_msg()
+        self._pending = (msg.step, out, hold.move_time * self._time_scale + self._delay)
+        self._to_specimen.publish(out)
+
+    def _on_force(self, msg: ReactionMeasurement) -> None:
+        if self._pending is None or msg.step != self._pending[0]:
+            return  # an answer for a step already answered, or not asked
+        step, held, delay = self._pending
+        stroke, _ = self._lvdt.read(held.stroke)
+        force, saturated = self._cell.read(msg.force)
+        if saturated:
+            self.get_logger().error(f'load cell saturated at step {step}: {msg.force} N beyond '
+                                    f'{self._cell.capacity} N')
+        out = ReactionMeasurement(step=step, stroke=stroke, force=force)
+        self._pending = None
+        self._answered = (step, out)
+        if delay <= 0.0:
+            self._publish(out)
+        else:
+            self._timer = self.create_timer(delay, lambda: self._publish_once(out))
+
+    def _publish_once(self, out) -> None:
+        self.destroy_timer(self._timer)
+        self._timer = None
+        self._publish(out)
+
+    def _publish(self, out) -> None:
+        out.header.stamp = self.get_clock().now().to_msg()
+        self._reaction.publish(out)
+
+
+def main(args=None):
+    raise SystemExit(graph.run_node(RigNode, args=args))
+
+
+if __name__ == '__main__':
+    main()
