@@ -31,7 +31,7 @@ build: tools $(STAMP)
 	@$(ENV) colcon build $(COLCON_FLAGS) 2>&1 | tail -n 5; test $${PIPESTATUS[0]} -eq 0
 
 demo: build
-	$(ENV) airspring simulate --case paper-step-10kN --plot runs/demo-simulate.png
+	$(ENV) airspring run --case paper-step-10kN
 
 test: build
 	$(ENV) python -m pytest

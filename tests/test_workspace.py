@@ -65,14 +65,18 @@ def test_node_executable_starts_and_joins_the_graph(package, name, tmp_path):
 
     path = executable(package, name)
     assert path.parent == pathlib.Path(get_package_prefix(package)) / 'lib' / package
-    required = {'recorder': ['-p', f'bag:={tmp_path / "bag"}']}
+    table = tmp_path / 'table.csv'
+    table.write_text('stroke_m,force_N,pressure_gauge_Pa\n0,0,2e5\n0.01,1000,2.1e5\n')
+    required = {'recorder': ['-p', f'bag:={tmp_path / "bag"}'],
+                'replay_rig': ['-p', f'replay_table:={table}']}
+    node_name = {'replay_rig': 'rig'}.get(name, name)
     proc = NodeProcess(package, name, ros_args=required.get(name, []))
     try:
         with ros_node('probe_' + name) as (node, executor):
             seen = spin_until(executor, lambda: proc.poll() is not None
-                              or name in node.get_node_names(), timeout=20.0)
+                              or node_name in node.get_node_names(), timeout=20.0)
             assert proc.poll() is None, f'{name} exited with {proc.poll()}'
-            assert seen and name in node.get_node_names()
+            assert seen and node_name in node.get_node_names()
     finally:
         code = proc.stop()
     assert code in (0, -2), f'{name} did not stop cleanly on SIGINT: exit {code}'

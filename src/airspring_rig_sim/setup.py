@@ -23,6 +23,7 @@ setup(
             'pressure_controller = airspring_rig_sim.pressure_controller_node:main',
             'rig = airspring_rig_sim.rig_node:main',
             'bellows = airspring_rig_sim.bellows_node:main',
+            'replay_rig = airspring_rig_sim.replay_rig_node:main',
         ],
     },
 )

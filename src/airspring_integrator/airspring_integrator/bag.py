@@ -517,11 +517,18 @@ class BagSeries:
         return len(self.step)
 
 
+def _finite(msg) -> bool:
+    return all(math.isfinite(getattr(msg, f)) for f in ('stroke', 'force', 'pressure_gauge',
+                                                         'time') if hasattr(msg, f))
+
+
 def _first_by_step(messages: list) -> dict:
-    """step -> first message of that step (the one the integrator used; later ones are dups)."""
+    """step -> first finite message of that step: the one the integrator used (it ignores
+    non-finite values and later duplicates, see loop.PseudoDynamicLoop)."""
     out: dict = {}
     for _, msg in messages:
-        out.setdefault(int(msg.step), msg)
+        if _finite(msg):
+            out.setdefault(int(msg.step), msg)
     return out
 
 

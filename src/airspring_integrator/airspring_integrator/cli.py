@@ -211,9 +211,11 @@ def build_parser() -> argparse.ArgumentParser:
                    + ') or path to a case YAML file')
     p.add_argument('--set', action='append', metavar='KEY=VALUE',
                    help='override a parameter (repeatable), SI units')
-    p.add_argument('--backend', default='sim', help='rig backend: sim (default)')
+    p.add_argument('--backend', default='sim', help='rig backend: sim (default) or replay (the '
+                   'specimen recorded in --bag)')
     p.add_argument('--bag', metavar='PATH', help='bag directory to create (refused if it exists;'
-                   ' default runs/<case>-<timestamp>/bag)')
+                   ' default runs/<case>-<timestamp>/bag); with --backend replay: the recorded '
+                   'test to replay')
     p.add_argument('--json', action='store_true', help='print the summary as JSON')
     p.set_defaults(func=cmd_run)
 

@@ -64,6 +64,8 @@ TEST_PARAMETERS = (
           'unanswered after this wall-clock time', low=1e-3),
     Param('wait_for_nodes', 'rig,pressure_controller', '', 'comma-separated node names the '
           'integrator waits for before it starts'),
+    Param('pause_at_step', 0, '', 'pause the test after this step (0 = never); resume with the '
+          'resume_test service', low=0),
     Param('autostart', True, '', 'start the test as soon as the nodes are there (else wait for '
           'the start service)'),
     Param('curve_stroke', 0.05, 'm', 'largest stroke of the static force-stroke curve', low=0.0),

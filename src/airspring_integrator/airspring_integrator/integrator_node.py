@@ -41,28 +41,32 @@ class IntegratorNode(Node):
         self._held_since = None
         self._sent_step = None
         self._ready_since = None
+        self._status_at = 0.0
         self._wait_for = [n.strip() for n in params['wait_for_nodes'].split(',') if n.strip()]
 
         self._cmd_pub = self.create_publisher(DisplacementCommand, graph.DISPLACEMENT_COMMAND,
                                               graph.STEP_QOS)
         self._sp_pub = self.create_publisher(PressureSetpoint, graph.PRESSURE_SETPOINT,
                                              graph.STEP_QOS)
-        self._status_pub = self.create_publisher(TestStatus, graph.STATUS, graph.LATCHED_QOS)
+        self._status_pub = self.create_publisher(TestStatus, graph.STATUS, graph.STATUS_QOS)
         self._limit_pub = self.create_publisher(LimitEvent, graph.LIMIT_EVENT,
                                                 graph.LATCHED_QOS)
         params_pub = self.create_publisher(String, graph.TEST_PARAMETERS, graph.PARAMETERS_QOS)
         params_pub.publish(String(data=json.dumps(
             {**params, 'software_version': SOFTWARE_VERSION}, sort_keys=True)))
-        self.create_subscription(ReactionMeasurement, graph.REACTION, self._on_reaction,
-                                 graph.STEP_QOS)
-        self.create_subscription(PressureMeasurement, graph.PRESSURE, self._on_pressure,
-                                 graph.STEP_QOS)
+        self._reaction_sub = self.create_subscription(
+            ReactionMeasurement, graph.REACTION, self._on_reaction, graph.STEP_QOS)
+        self._pressure_sub = self.create_subscription(
+            PressureMeasurement, graph.PRESSURE, self._on_pressure, graph.STEP_QOS)
+        self._recorder_matched = None
+        self.create_subscription(String, graph.RECORDER_MATCHED, self._on_recorder_matched,
+                                 graph.PARAMETERS_QOS)
         self.create_service(Trigger, 'start_test', self._srv_start)
         self.create_service(Trigger, 'pause_test', self._srv_pause)
         self.create_service(Trigger, 'resume_test', self._srv_resume)
         self.create_service(Trigger, 'abort_test', self._srv_abort)
         self.create_subscription(TestStatus, graph.STATUS, self._on_foreign_status,
-                                 graph.LATCHED_QOS)
+                                 graph.STATUS_QOS)
         self._timer = self.create_timer(0.05, self._tick)
         self._publish_status()
 
@@ -115,6 +119,7 @@ class IntegratorNode(Node):
                 last.force
         msg.header.stamp = self.get_clock().now().to_msg()
         self._status_pub.publish(msg)
+        self._status_at = time.monotonic()
 
     def _publish_limit(self, trip: loop.LimitTrip) -> None:
         self._trip_published = True
@@ -138,23 +143,41 @@ class IntegratorNode(Node):
 
     # ----- timer: autostart and watchdog -----------------------------------------------------
     def _peers_ready(self) -> bool:
+        """All nodes of `wait_for_nodes` are there and matched: our own endpoints, and, when a
+        recorder is expected, every publisher of the test as matched by the recorder."""
         names = set(self.get_node_names())
         if not all(n in names for n in self._wait_for):
             return False
-        recorder = 'recorder' in self._wait_for
-        expect = {
-            graph.DISPLACEMENT_COMMAND: ('rig' in self._wait_for) + recorder,
-            graph.PRESSURE_SETPOINT: ('pressure_controller' in self._wait_for) + recorder,
-            graph.REACTION: 1 + recorder,
-            graph.PRESSURE: 1 + ('bellows' in self._wait_for) + recorder,
-            graph.SPECIMEN_STROKE: ('bellows' in self._wait_for) * (1 + recorder),
-            graph.SPECIMEN_FORCE: ('bellows' in self._wait_for) * (1 + recorder),
-        }
-        return all(self.count_subscribers(t) >= n for t, n in expect.items())
+        wait = set(self._wait_for)
+        recorder = 'recorder' in wait
+        own = (self._cmd_pub.get_subscription_count() >= ('rig' in wait) + recorder
+               and self._sp_pub.get_subscription_count()
+               >= ('pressure_controller' in wait) + recorder
+               and self._status_pub.get_subscription_count() >= recorder
+               and self._reaction_sub.get_publisher_count() >= 1
+               and self._pressure_sub.get_publisher_count() >= 1)
+        if not own or not recorder:
+            return own
+        if self._recorder_matched is None:
+            return False
+        expect = {graph.DISPLACEMENT_COMMAND: 1, graph.PRESSURE_SETPOINT: 1, graph.REACTION: 1,
+                  graph.PRESSURE: 1, graph.STATUS: 1, graph.LIMIT_EVENT: 1,
+                  graph.TEST_PARAMETERS: 1}
+        if 'bellows' in wait:
+            expect.update({graph.SPECIMEN_STROKE: 1, graph.SPECIMEN_FORCE: 1})
+        return all(self._recorder_matched.get(t, 0) >= n for t, n in expect.items())
+
+    def _on_recorder_matched(self, msg: String) -> None:
+        try:
+            self._recorder_matched = json.loads(msg.data)
+        except json.JSONDecodeError:
+            self.get_logger().warn(f'unreadable recorder report: {msg.data!r}')
 
     def _tick(self) -> None:
         now = time.monotonic()
         state = self.loop.state
+        if state in (loop.IDLE, loop.PAUSED, loop.HOLDING) and now - self._status_at > 1.0:
+            self._publish_status()  # heartbeat: a monitor joining now learns the state
         if state == loop.IDLE and self.params['autostart']:
             if not self._peers_ready():
                 self._ready_since = None

@@ -135,27 +135,25 @@ class PseudoDynamicLoop:
             self.reason = reason
 
     # ----- measurements ----------------------------------------------------------------------
-    def _accept(self, step: int, values) -> bool:
+    def _accept(self, step: int, values, already) -> bool:
+        """True for the first finite measurement of the awaited step; else count it ignored."""
         if (self.command is None or self.state not in (RUNNING, HOLDING)
-                or step != self.command.step or not all(math.isfinite(v) for v in values)):
+                or step != self.command.step or already is not None
+                or not all(math.isfinite(v) for v in values)):
             self.ignored += 1
             return False
         return True
 
     def on_reaction(self, step: int, stroke: float, force: float) -> Optional[Command]:
         """A ReactionMeasurement; returns the next command when the step completes."""
-        if not self._accept(step, (stroke, force)) or self._awaited.reaction is not None:
-            if self._awaited.reaction is not None and step == getattr(self.command, 'step', -1):
-                self.ignored += 1
+        if not self._accept(step, (stroke, force), self._awaited.reaction):
             return None
         self._awaited.reaction = (stroke, force)
         return self._maybe_commit()
 
     def on_pressure(self, step: int, pressure_gauge: float, settled: bool) -> Optional[Command]:
         """A PressureMeasurement; returns the next command when the step completes."""
-        if not self._accept(step, (pressure_gauge,)) or self._awaited.pressure is not None:
-            if self._awaited.pressure is not None and step == getattr(self.command, 'step', -1):
-                self.ignored += 1
+        if not self._accept(step, (pressure_gauge,), self._awaited.pressure):
             return None
         if not settled:
             self.unsettled += 1
@@ -187,7 +185,7 @@ class PseudoDynamicLoop:
             self.state = DONE
             self.reason = f'{self.n_steps} steps done'
             return None
-        if self._pause_requested:
+        if self._pause_requested or (cmd.step == self.params.get('pause_at_step', 0) > 0):
             self._pause_requested = False
             self.state = PAUSED
             self.reason = f'paused after step {cmd.step}'

@@ -17,7 +17,8 @@ from std_msgs.msg import String
 
 from airspring_integrator.bag import (KEY_SOFTWARE_VERSION, KEY_TEST_PARAMETERS, STORAGES,
                                       BagWriter)
-from airspring_rig_sim.graph import RECORDED_TOPICS, TEST_PARAMETERS, run_node
+from airspring_rig_sim.graph import (PARAMETERS_QOS, RECORDED_TOPICS, RECORDER_MATCHED,
+                                    TEST_PARAMETERS, run_node)
 
 
 def message_class(type_name: str):
@@ -56,6 +57,17 @@ class Recorder(Node):
                 message_class(type_name), name,
                 self._callback(topic, type_name, qos, name == TEST_PARAMETERS), qos, raw=True)
         self.get_logger().info(f'recording {len(RECORDED_TOPICS)} topics to {path} ({storage})')
+        self._matched_pub = self.create_publisher(String, RECORDER_MATCHED, PARAMETERS_QOS)
+        self._matched = None
+        self.create_timer(0.1, self._report_matched)
+
+    def _report_matched(self) -> None:
+        """Publish how many publishers each subscription has matched, when that changes."""
+        matched = {name: sub.get_publisher_count() for name, sub in
+                   zip((n for n, _, _ in RECORDED_TOPICS), self._subscriptions_by_topic.values())}
+        if matched != self._matched:
+            self._matched = matched
+            self._matched_pub.publish(String(data=json.dumps(matched, sort_keys=True)))
 
     def _callback(self, topic, type_name, qos, is_parameters):
         def callback(data: bytes) -> None:

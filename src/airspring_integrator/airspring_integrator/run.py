@@ -17,11 +17,27 @@ from airspring_integrator import config
 from airspring_integrator.isolation import claim_domain
 from airspring_integrator.processes import NodeProcess, clean_fastdds_shm
 
-# backend -> node executables started next to the integrator: (package, executable)
+# backend -> nodes started next to the integrator: (package, executable, node name)
 BACKENDS = {
-    'sim': (('airspring_rig_sim', 'rig'), ('airspring_rig_sim', 'bellows'),
-            ('airspring_rig_sim', 'pressure_controller')),
+    'sim': (('airspring_rig_sim', 'rig', 'rig'), ('airspring_rig_sim', 'bellows', 'bellows'),
+            ('airspring_rig_sim', 'pressure_controller', 'pressure_controller')),
+    'replay': (('airspring_rig_sim', 'replay_rig', 'rig'),),
 }
+
+
+def replay_table(source_bag, path: pathlib.Path) -> pathlib.Path:
+    """Write the force and pressure recorded at each commanded stroke of `source_bag`."""
+    import csv
+
+    from airspring_integrator.bag import bag_series
+
+    rec = bag_series(source_bag)
+    with open(path, 'w', newline='') as f:
+        w = csv.writer(f)
+        w.writerow(['stroke_m', 'force_N', 'pressure_gauge_Pa'])
+        for row in zip(rec.stroke_command, rec.force, rec.pressure):
+            w.writerow([repr(float(v)) for v in row])
+    return path
 
 
 class RunError(Exception):
@@ -34,9 +50,19 @@ def _default_dir(case: str) -> pathlib.Path:
 
 
 def prepare(params: dict, bag: Optional[str], backend: str):
-    """Validate what can be validated before anything starts; returns (run dir, bag path)."""
+    """Validate what can be validated before anything starts; returns (run dir, bag path).
+
+    With the replay backend `bag` is the recorded test to replay and the new bag goes to the
+    default place; otherwise `bag` names the bag to create.
+    """
     if backend not in BACKENDS:
         raise ValueError(f'unknown backend {backend!r} (known: {", ".join(BACKENDS)})')
+    if backend == 'replay':
+        if not bag:
+            raise ValueError('--backend replay needs --bag BAG, the recorded test to replay')
+        if not pathlib.Path(bag).is_dir():
+            raise FileNotFoundError(f'bag {bag} does not exist')
+        bag = None
     out = _default_dir(params['case'])
     n = 1
     while out.exists():
@@ -67,7 +93,7 @@ class _Monitor:
         self.last = None
         self._progress = progress
         self.node.create_subscription(TestStatus, graph.STATUS, self._on_status,
-                                      graph.LATCHED_QOS)
+                                      graph.STATUS_QOS)
         self._abort = self.node.create_client(Trigger, 'abort_test')
         self._trigger = Trigger
 
@@ -117,6 +143,10 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
     out, bag_path = prepare(params, bag, backend)
     out.mkdir(parents=True)
     (out / 'logs').mkdir()
+    node_args = {}
+    if backend == 'replay':
+        table = replay_table(bag, out / 'replay_table.csv')
+        node_args['replay_rig'] = ['-p', f'replay_table:={table}']
     case_file = out / 'case.yaml'
     config.write_case(params, case_file)
     bag_path.parent.mkdir(parents=True, exist_ok=True)
@@ -127,7 +157,7 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
     saved_env = {k: os.environ.get(k) for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')}
     os.environ.update({k: env[k] for k in saved_env})
     nodes = list(BACKENDS[backend])
-    names = ['recorder'] + [exe for _, exe in nodes]
+    names = ['recorder'] + [name for _, _, name in nodes]
     procs = []
     logs = []
     monitor = None
@@ -141,8 +171,8 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
             return procs[-1]
 
         recorder = start('airspring_integrator', 'recorder', '-p', f'bag:={bag_path}')
-        for pkg, exe in nodes:
-            start(pkg, exe)
+        for pkg, exe, _ in nodes:
+            start(pkg, exe, *node_args.get(exe, []))
         progress = _printer(int(round(params['duration'] / params['dt']))) if not quiet \
             else (lambda msg: None)
         monitor = _Monitor(progress)

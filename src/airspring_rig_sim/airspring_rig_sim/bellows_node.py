@@ -24,7 +24,8 @@ class BellowsNode(Node):
         self._spring = make_spring(declare(self, SPRING_PARAMETERS))
         self._stroke = {}    # step -> held stroke [m]
         self._pressure = {}  # step -> regulated pressure [Pa gauge]
-        self._answered = -1
+        self.ignored = 0
+        self._last = None  # the last answered ReactionMeasurement
         self._pub = self.create_publisher(ReactionMeasurement, graph.SPECIMEN_FORCE,
                                           graph.STEP_QOS)
         self.create_subscription(DisplacementCommand, graph.SPECIMEN_STROKE, self._on_stroke,
@@ -33,12 +34,22 @@ class BellowsNode(Node):
                                  graph.STEP_QOS)
 
     def _on_stroke(self, msg: DisplacementCommand) -> None:
-        self._stroke[msg.step] = msg.stroke
-        self._answer(msg.step)
+        if self._last is not None and self._last.step == msg.step:
+            self._pub.publish(self._last)  # the rig asks again: answer again, same force
+            return
+        self._store(self._stroke, msg.step, msg.stroke, 'stroke', 'm')
 
     def _on_pressure(self, msg: PressureMeasurement) -> None:
-        self._pressure[msg.step] = msg.pressure_gauge
-        self._answer(msg.step)
+        self._store(self._pressure, msg.step, msg.pressure_gauge, 'pressure_gauge', 'Pa')
+
+    def _store(self, table: dict, step: int, value: float, name: str, unit: str) -> None:
+        """Keep the first finite value per step; anything else is ignored and counted."""
+        if not math.isfinite(value) or step in table:
+            self.ignored += 1
+            self.get_logger().warn(f'ignored {name} {value} {unit} for step {step}')
+            return
+        table[step] = value
+        self._answer(step)
 
     def _answer(self, step: int) -> None:
         if step not in self._stroke or step not in self._pressure:
@@ -50,10 +61,11 @@ class BellowsNode(Node):
         try:
             force = float(self._spring.force_at_pressure(stroke, p))
         except ValueError as exc:
-            self.get_logger().error(f'step {step}: {exc}')
-            force = math.nan
+            self.get_logger().error(f'step {step}: no force: {exc}')
+            return
         out = ReactionMeasurement(step=step, stroke=stroke, force=force)
         out.header.stamp = self.get_clock().now().to_msg()
+        self._last = out
         self._pub.publish(out)
 
 

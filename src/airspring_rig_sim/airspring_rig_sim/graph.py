@@ -20,26 +20,28 @@ PRESSURE = 'pressure'
 STATUS = 'status'
 LIMIT_EVENT = 'limit_event'
 TEST_PARAMETERS = 'test_parameters'
+# The recorder's matched publishers per topic (JSON), so the integrator starts only once the
+# recorder hears every publisher of the test (not recorded itself).
+RECORDER_MATCHED = 'recorder/matched'
 # Inside the simulated rig: the actuator's held stroke to the specimen, the specimen's force back.
 SPECIMEN_STROKE = 'specimen/stroke'
 SPECIMEN_FORCE = 'specimen/force'
-# Internal topics of the simulated rig: the stroke imposed on the simulated bellows and its force.
-SPECIMEN_STROKE = 'specimen/stroke'
-SPECIMEN_FORCE = 'specimen/force'
 
-# Commands and measurements: reliable, since a lost step handshake would stall the lockstep loop.
-# Volatile, because a node that joins late must never act on an old command (stale steps are
-# ignored and counted anyway). Depth 10: only one step is outstanding at a time, the queue only
-# absorbs duplicates and the odd burst from a replay.
+# Commands, measurements and status: reliable and KEEP_ALL. Every one of them is part of the
+# test's record: with KEEP_LAST a recorder that falls a few steps behind (a slow disk) would
+# silently lose samples once the writer's history wrapped (seen with depth 10); KEEP_ALL keeps
+# a sample until every reliable reader has acknowledged it, so memory only grows while a reader
+# lags. Volatile, because a node that joins late must never act on an old command (stale steps
+# are ignored and counted anyway); the status is re-published every step.
 STEP_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=10,
+    history=HistoryPolicy.KEEP_ALL,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+STATUS_QOS = STEP_QOS
 
-# Status and limit events: reliable and transient-local, so a monitor or recorder that joins
-# late still receives the current state and the last events.
+# Limit events: reliable and transient-local (last 10), so a monitor or recorder that joins late
+# still learns why a test stopped.
 LATCHED_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10,
@@ -55,20 +57,6 @@ PARAMETERS_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
-# Every topic a test bag holds: (name, type 'pkg/msg/Type', QoS). The recorder subscribes to
-# these with the publishers' QoS; replay republishes with the same.
-RECORDED_TOPICS = (
-    (DISPLACEMENT_COMMAND, 'airspring_msgs/msg/DisplacementCommand', STEP_QOS),
-    (REACTION, 'airspring_msgs/msg/ReactionMeasurement', STEP_QOS),
-    (PRESSURE_SETPOINT, 'airspring_msgs/msg/PressureSetpoint', STEP_QOS),
-    (PRESSURE, 'airspring_msgs/msg/PressureMeasurement', STEP_QOS),
-    (STATUS, 'airspring_msgs/msg/TestStatus', LATCHED_QOS),
-    (LIMIT_EVENT, 'airspring_msgs/msg/LimitEvent', LATCHED_QOS),
-    (TEST_PARAMETERS, 'std_msgs/msg/String', PARAMETERS_QOS),
-    (SPECIMEN_STROKE, 'airspring_msgs/msg/DisplacementCommand', STEP_QOS),
-    (SPECIMEN_FORCE, 'airspring_msgs/msg/ReactionMeasurement', STEP_QOS),
-)
-
 # Every topic of a test, as recorded to its bag: (name, type, QoS).
 RECORDED_TOPICS = (
     (DISPLACEMENT_COMMAND, 'airspring_msgs/msg/DisplacementCommand', STEP_QOS),
@@ -77,7 +65,7 @@ RECORDED_TOPICS = (
     (PRESSURE, 'airspring_msgs/msg/PressureMeasurement', STEP_QOS),
     (SPECIMEN_STROKE, 'airspring_msgs/msg/DisplacementCommand', STEP_QOS),
     (SPECIMEN_FORCE, 'airspring_msgs/msg/ReactionMeasurement', STEP_QOS),
-    (STATUS, 'airspring_msgs/msg/TestStatus', LATCHED_QOS),
+    (STATUS, 'airspring_msgs/msg/TestStatus', STATUS_QOS),
     (LIMIT_EVENT, 'airspring_msgs/msg/LimitEvent', LATCHED_QOS),
     (TEST_PARAMETERS, 'std_msgs/msg/String', PARAMETERS_QOS),
 )

@@ -78,3 +78,68 @@ class Sensor:
         if saturated:
             x = math.copysign(self.capacity, x)
         return x, saturated
+
+
+class RecordedSpecimen:
+    """A specimen replayed from a record: force and pressure as functions of the stroke.
+
+    Values at recorded strokes are returned exactly (piecewise-linear interpolation through the
+    samples, repeated strokes averaged); outside the recorded range the end segments are
+    extended linearly, and `extrapolated` counts how often that happened.
+
+    :param stroke: recorded strokes [m]
+    :param force: recorded restoring forces [N]
+    :param pressure_gauge: recorded bellows pressures, gauge [Pa]
+    """
+
+    def __init__(self, stroke, force, pressure_gauge):
+        s = np.asarray(stroke, dtype=float)
+        f = np.asarray(force, dtype=float)
+        p = np.asarray(pressure_gauge, dtype=float)
+        if s.ndim != 1 or s.shape != f.shape or s.shape != p.shape:
+            raise ValueError('stroke, force and pressure_gauge must be 1-D of one length, got '
+                             f'{s.shape}, {f.shape}, {p.shape}')
+        keep = np.isfinite(s) & np.isfinite(f) & np.isfinite(p)
+        s, f, p = s[keep], f[keep], p[keep]
+        uniq, inverse = np.unique(s, return_inverse=True)
+        if uniq.size < 2:
+            raise ValueError(f'a recorded specimen needs at least 2 distinct strokes, got '
+                             f'{uniq.size}')
+        count = np.bincount(inverse)
+        self.stroke = uniq
+        self.force_table = np.bincount(inverse, weights=f) / count
+        self.pressure_table = np.bincount(inverse, weights=p) / count
+        self.extrapolated = 0
+
+    @classmethod
+    def from_csv(cls, path):
+        """Read a table with columns stroke_m, force_N, pressure_gauge_Pa."""
+        import csv
+
+        try:
+            with open(path, newline='') as f:
+                rows = list(csv.DictReader(f))
+        except OSError as exc:
+            raise ValueError(f'table {path} cannot be read: {exc.strerror}') from None
+        try:
+            cols = [[float(r[k]) for r in rows] for k in ('stroke_m', 'force_N',
+                                                         'pressure_gauge_Pa')]
+        except (KeyError, ValueError) as exc:
+            raise ValueError(f'table {path} needs numeric columns stroke_m, force_N, '
+                             f'pressure_gauge_Pa ({exc})') from None
+        return cls(*cols)
+
+    def _interp(self, table, stroke: float) -> float:
+        s = self.stroke
+        if stroke < s[0] or stroke > s[-1]:
+            self.extrapolated += 1
+            i = 0 if stroke < s[0] else s.size - 2
+            slope = (table[i + 1] - table[i]) / (s[i + 1] - s[i])
+            return float(table[i] + slope * (stroke - s[i]))
+        return float(np.interp(stroke, s, table))
+
+    def force(self, stroke: float) -> float:
+        return self._interp(self.force_table, _checks.finite('stroke', stroke, 'm'))
+
+    def pressure_gauge(self, stroke: float) -> float:
+        return self._interp(self.pressure_table, _checks.finite('stroke', stroke, 'm'))

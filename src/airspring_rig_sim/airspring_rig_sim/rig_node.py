@@ -69,6 +69,10 @@ class RigNode(Node):
     def _on_force(self, msg: ReactionMeasurement) -> None:
         if self._pending is None or msg.step != self._pending[0]:
             return  # an answer for a step already answered, or not asked
+        if not math.isfinite(msg.force):
+            self.ignored += 1
+            self.get_logger().warn(f'specimen force {msg.force} N for step {msg.step} ignored')
+            return
         step, held, delay = self._pending
         stroke, _ = self._lvdt.read(held.stroke)
         force, saturated = self._cell.read(msg.force)

@@ -1,0 +1,50 @@
+"""Starting the test graph's node processes from a test, in the session's ROS domain."""
+
+import contextlib
+import pathlib
+
+from airspring_integrator import config
+from airspring_integrator.processes import NodeProcess
+
+SIM_NODES = (('airspring_rig_sim', 'rig'), ('airspring_rig_sim', 'bellows'),
+             ('airspring_rig_sim', 'pressure_controller'))
+
+
+@contextlib.contextmanager
+def graph(tmp: pathlib.Path, case: str, sets=None, integrator=True, wait_for=('probe',)):
+    """Recorder, sim rig nodes and (optionally) the integrator; yields a dict of processes.
+
+    The parameters are written to tmp/case.yaml; the bag goes to tmp/bag. The integrator also
+    waits for the nodes named in `wait_for` (the test's own probe node) before it starts.
+    """
+    params = config.test_parameters(case, extra=sets or {})
+    case_file = tmp / 'case.yaml'
+    config.write_case(params, case_file)
+    procs = {}
+    logs = []
+
+    def start(pkg, exe, *extra):
+        log = open(tmp / f'{exe}.log', 'w')
+        logs.append(log)
+        procs[exe] = NodeProcess(pkg, exe, ros_args=['--params-file', str(case_file), *extra],
+                                 log=log)
+        return procs[exe]
+
+    try:
+        start('airspring_integrator', 'recorder', '-p', f'bag:={tmp / "bag"}')
+        for pkg, exe in SIM_NODES:
+            start(pkg, exe)
+        if integrator:
+            start('airspring_integrator', 'integrator', '-p',
+                  'wait_for_nodes:=' + ','.join(('rig', 'bellows', 'pressure_controller',
+                                                 'recorder', *wait_for)))
+        yield procs
+    finally:
+        for name, p in procs.items():
+            if name not in ('recorder', 'integrator'):
+                p.stop()
+        if 'integrator' in procs:
+            procs['integrator'].stop()
+        procs['recorder'].stop(grace=5.0)
+        for log in logs:
+            log.close()

@@ -1,0 +1,355 @@
+"""Test bags: rosbags round trip, the recorder and replay executables over DDS, kill safety."""
+
+import dataclasses
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+from airspring_msgs.msg import (DisplacementCommand, LimitEvent, PressureMeasurement,
+                                PressureSetpoint, ReactionMeasurement)
+from airspring_msgs.msg import TestStatus as Status  # not "Test*": pytest would collect it
+from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.rosbag2 import Reader
+from std_msgs.msg import String
+
+from airspring_integrator.bag import BagWriter, bag_series, read_bag, read_raw, typestore
+from airspring_integrator.processes import NodeProcess, executable, wait_for
+from airspring_integrator.recorder_node import message_class
+from airspring_rig_sim import graph
+from rostest import ros_node, spin_until
+
+STORAGES = ['sqlite3', 'mcap']
+PARAMETERS = json.dumps({'dt': 0.01, 'mass': 1200.0, 'software_version': '0.1.0'})
+
+
+def sample(type_name: str, i: int):
+    """Message number `i` of a type, with distinct field values."""
+    cls = message_class(type_name)
+    if cls is String:
+        return String(data=PARAMETERS)
+    msg = cls(step=i)
+    msg.header.stamp.sec = 1000 + i
+    msg.header.frame_id = f'f{i}'
+    for field, value in (('time', 0.01 * i), ('stroke', 1e-4 * i), ('force', 10.0 * i),
+                         ('pressure_gauge', 2e5 + i), ('state', i % 6), ('reason', f'r{i}'),
+                         ('limit', 'max_stroke'), ('value', 0.1 * i), ('settled', i % 2 == 0)):
+        if hasattr(msg, field):
+            setattr(msg, field, value)
+    return msg
+
+
+def fields(msg) -> dict:
+    """Comparable field values of an rclpy or a rosbags message (nested messages as dicts)."""
+    if hasattr(msg, 'get_fields_and_field_types'):
+        names = list(msg.get_fields_and_field_types())
+    elif dataclasses.is_dataclass(msg):
+        names = [f.name for f in dataclasses.fields(msg)
+                 if f.name != '__msgtype__' and not f.name.isupper()]  # no constants
+    else:
+        return msg
+    return {name: fields(getattr(msg, name)) for name in names}
+
+
+def db_count(bag) -> int:
+    """Messages committed to an sqlite3 bag so far (readable while the recorder writes)."""
+    db = bag / f'{bag.name}.db3'
+    if not db.exists():
+        return 0
+    conn = sqlite3.connect(f'file:{db}?mode=ro', uri=True, timeout=1.0)
+    try:
+        return conn.execute('SELECT count(*) FROM messages').fetchone()[0]
+    except sqlite3.DatabaseError:
+        return 0
+    finally:
+        conn.close()
+
+
+# --- BagWriter / read_bag, no DDS --------------------------------------------------------------
+
+@pytest.mark.parametrize('storage', STORAGES)
+def test_messages_stay_the_same_between_write_and_read(tmp_path, storage):
+    bag = tmp_path / 'bag'
+    written = {}
+    with BagWriter(bag, storage, custom_data={'test_parameters': PARAMETERS}) as writer:
+        stamp = 10**18
+        for i in range(5):
+            for name, type_name, qos in graph.RECORDED_TOPICS:
+                raw = serialize_message(sample(type_name, i))
+                stamp += 1000
+                writer.write('/' + name, type_name, qos, stamp, raw)
+                written.setdefault('/' + name, []).append((stamp, raw))
+        writer.set_custom_data('software_version', '0.1.0')
+    record = read_bag(bag)
+    assert record.complete and record.storage == storage
+    assert record.custom_data == {'test_parameters': PARAMETERS, 'software_version': '0.1.0'}
+    assert record.parameters == json.loads(PARAMETERS)
+    store = typestore()
+    for name, type_name, _ in graph.RECORDED_TOPICS:
+        got = record.topics['/' + name]
+        assert record.types['/' + name] == type_name
+        assert [t for t, _ in got] == [t for t, _ in written['/' + name]]
+        cls = message_class(type_name)
+        for (_, msg), (_, raw) in zip(got, written['/' + name]):
+            assert fields(msg) == fields(deserialize_message(raw, cls))
+            # rosbags' CDR is rclpy's CDR (bytes may differ in alignment padding only: Fast CDR
+            # leaves padding uninitialized).
+            again = bytes(store.serialize_cdr(msg, type_name))
+            assert fields(deserialize_message(again, cls)) == fields(msg)
+            assert len(again) == len(raw)
+    # The stored bytes are the bytes written, unchanged.
+    assert [(topic, t, raw) for topic, _, t, raw in read_raw(bag)] == sorted(
+        ((topic, t, raw) for topic, items in written.items() for t, raw in items),
+        key=lambda x: x[1])
+    # What `ros2 bag info` reads: version 9, custom data, per-topic counts; definitions embedded.
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['version'] == 9 and meta['storage_identifier'] == storage
+    assert meta['message_count'] == 5 * len(graph.RECORDED_TOPICS)
+    assert meta['custom_data']['software_version'] == '0.1.0'
+    with Reader(bag) as reader:
+        assert all(c.msgdef.data and c.digest.startswith('RIHS01_') for c in reader.connections)
+    suffix = {'sqlite3': 'db3', 'mcap': 'mcap'}[storage]
+    assert sorted(p.name for p in bag.iterdir()) == [f'bag.{suffix}', 'metadata.yaml']
+
+
+def test_existing_path_is_refused(tmp_path):
+    with pytest.raises(FileExistsError, match='exists already'):
+        BagWriter(tmp_path)
+    with pytest.raises(ValueError, match='storage'):
+        BagWriter(tmp_path / 'new', 'rosbag')
+
+
+KILLED_WRITER = r'''
+import os, signal, sys
+from rclpy.serialization import serialize_message
+from airspring_msgs.msg import DisplacementCommand
+from airspring_integrator.bag import BagWriter
+from airspring_rig_sim.graph import STEP_QOS
+writer = BagWriter(sys.argv[1], sys.argv[2], custom_data={'test_parameters': '{"dt": 0.01}'})
+for i in range(int(sys.argv[3])):
+    writer.write('/displacement_command', 'airspring_msgs/msg/DisplacementCommand', STEP_QOS,
+                 10**18 + i, serialize_message(DisplacementCommand(step=i, stroke=1e-4 * i)))
+os.kill(os.getpid(), signal.SIGKILL)
+'''
+
+
+def test_sigkilled_sqlite3_writer_leaves_every_written_message(tmp_path):
+    bag = tmp_path / 'bag'
+    proc = subprocess.run([sys.executable, '-c', KILLED_WRITER, str(bag), 'sqlite3', '500'],
+                          timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    assert not (bag / 'metadata.yaml').exists()
+    record = read_bag(bag)  # reindexes
+    assert (bag / 'metadata.yaml').exists() and not (bag / 'bag.db3-wal').exists()
+    assert not record.complete
+    assert [m.step for _, m in record.topics['/displacement_command']] == list(range(500))
+    assert record.parameters == {'dt': 0.01}
+    assert not read_bag(bag).complete  # still marked incomplete after reindex
+
+
+def test_sigkilled_mcap_writer_is_reported_unrecoverable(tmp_path):
+    bag = tmp_path / 'bag'
+    subprocess.run([sys.executable, '-c', KILLED_WRITER, str(bag), 'mcap', '50'], timeout=60)
+    with pytest.raises(ValueError, match='cannot be recovered'):
+        read_bag(bag)
+
+
+def test_bad_bags_give_one_line_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match='no bag'):
+        read_bag(tmp_path / 'missing')
+    (tmp_path / 'empty').mkdir()
+    (tmp_path / 'file').write_text('x')
+    junk = tmp_path / 'junk'
+    junk.mkdir()
+    (junk / 'junk.db3').write_bytes(b'this is not sqlite' * 100)
+    good = tmp_path / 'good'
+    with BagWriter(good) as writer:
+        writer.write('/status', 'airspring_msgs/msg/TestStatus', graph.LATCHED_QOS, 1,
+                     serialize_message(Status(step=1)))
+    (good / 'metadata.yaml').write_text('rosbag2_bagfile_information: {version: [')
+    truncated = tmp_path / 'truncated'
+    with BagWriter(truncated) as writer:
+        writer.write('/status', 'airspring_msgs/msg/TestStatus', graph.LATCHED_QOS, 1,
+                     serialize_message(Status(step=1)))
+    (truncated / 'metadata.yaml').unlink()
+    (truncated / 'truncated.db3').write_bytes((truncated / 'truncated.db3').read_bytes()[:100])
+    for path in ('empty', 'file', 'junk', 'good', 'truncated'):
+        with pytest.raises(ValueError) as info:
+            read_bag(tmp_path / path)
+        assert '\n' not in str(info.value) and str(tmp_path / path) in str(info.value), path
+
+
+def test_bag_series_joins_committed_steps(tmp_path):
+    bag = tmp_path / 'bag'
+    t = iter(range(10**18, 10**18 + 1000))
+    with BagWriter(bag) as writer:
+        def put(name, msg):
+            type_name = next(ty for n, ty, _ in graph.RECORDED_TOPICS if n == name)
+            writer.write('/' + name, type_name, graph.STEP_QOS, next(t), serialize_message(msg))
+        put('test_parameters', String(data=PARAMETERS))
+        for n in range(5):
+            put('displacement_command', DisplacementCommand(step=n, time=0.1 * n, stroke=n * 1e-3))
+            put('pressure_setpoint', PressureSetpoint(step=n, pressure_gauge=2e5 + n))
+            put('pressure', PressureMeasurement(step=n, pressure_gauge=2e5 + n + 0.5))
+            put('reaction', ReactionMeasurement(step=n, stroke=n * 1e-3 + 1e-6, force=100.0 * n))
+            if n == 2:  # a duplicate: the first one counts
+                put('reaction', ReactionMeasurement(step=n, stroke=9.0, force=9.0))
+            put('status', Status(state=Status.STATE_RUNNING, step=n))
+        put('status', Status(state=Status.STATE_PAUSED, step=4))
+        # Step 5 was commanded and measured but the integrator never committed it.
+        put('displacement_command', DisplacementCommand(step=5, time=0.5, stroke=5e-3))
+        put('reaction', ReactionMeasurement(step=5, stroke=5e-3, force=500.0))
+    series = bag_series(bag)
+    assert series.complete and len(series) == 5
+    assert series.step.tolist() == [0, 1, 2, 3, 4]
+    assert series.t.tolist() == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4])
+    assert series.stroke_command.tolist() == pytest.approx([0, 1e-3, 2e-3, 3e-3, 4e-3])
+    assert series.force.tolist() == pytest.approx([0, 100, 200, 300, 400])
+    assert series.stroke[2] == pytest.approx(2e-3 + 1e-6)
+    assert series.pressure.tolist() == pytest.approx([2e5 + n + 0.5 for n in range(5)])
+    assert series.pressure_setpoint[4] == 2e5 + 4
+    assert series.state.tolist() == [1, 1, 1, 1, Status.STATE_PAUSED]
+    assert series.parameters == json.loads(PARAMETERS)
+
+
+# --- recorder and replay executables over DDS --------------------------------------------------
+
+def publishers(node):
+    return {name: node.create_publisher(message_class(type_name), name, qos)
+            for name, type_name, qos in graph.RECORDED_TOPICS}
+
+
+def settle(executor) -> None:
+    """Let the recorder's side of discovery finish too.
+
+    The publisher sees the subscription before the subscription has matched the publisher;
+    a volatile reader drops what it receives before then (measured: the first 1-3 messages of
+    each topic were lost without this).
+    """
+    spin_until(executor, lambda: False, 1.0)
+
+
+@pytest.fixture
+def recorder(tmp_path):
+    bag = tmp_path / 'bag'
+    with open(tmp_path / 'recorder.log', 'w') as log:
+        proc = NodeProcess('airspring_integrator', 'recorder', ros_args=['-p', f'bag:={bag}'],
+                           log=log)
+        try:
+            yield proc, bag
+        finally:
+            proc.stop()
+
+
+def test_recorder_records_every_topic_in_order(recorder):
+    proc, bag = recorder
+    n = 20
+    with ros_node('bag_probe') as (node, executor):
+        pubs = publishers(node)
+        assert spin_until(executor, lambda: all(p.get_subscription_count() for p in
+                                                pubs.values()), 20.0)
+        settle(executor)
+        pubs[graph.TEST_PARAMETERS].publish(String(data=PARAMETERS))
+        for i in range(n):
+            for name, type_name, _ in graph.RECORDED_TOPICS:
+                if name != graph.TEST_PARAMETERS:
+                    pubs[name].publish(sample(type_name, i))
+            time.sleep(0.005)
+        expected = 1 + n * (len(graph.RECORDED_TOPICS) - 1)
+        assert wait_for(lambda: db_count(bag) >= expected, 20.0), db_count(bag)
+    assert proc.stop() == 0 and not proc.killed
+    record = read_bag(bag)
+    assert record.complete
+    assert record.custom_data == {'test_parameters': PARAMETERS, 'software_version': '0.1.0'}
+    for name, type_name, _ in graph.RECORDED_TOPICS:
+        got = record.topics['/' + name]
+        assert record.types['/' + name] == type_name
+        if name == graph.TEST_PARAMETERS:
+            assert [m.data for _, m in got] == [PARAMETERS]
+            continue
+        assert [m.step for _, m in got] == list(range(n)), name
+        stamps = [t for t, _ in got]
+        assert stamps == sorted(stamps)
+        assert fields(got[7][1]) == fields(sample(type_name, 7))
+
+
+def test_sigkilled_recorder_leaves_a_readable_bag(recorder):
+    proc, bag = recorder
+    n = 50
+    with ros_node('bag_probe') as (node, executor):
+        pub = node.create_publisher(DisplacementCommand, graph.DISPLACEMENT_COMMAND,
+                                    graph.STEP_QOS)
+        assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 20.0)
+        settle(executor)
+        for i in range(n):
+            pub.publish(sample('airspring_msgs/msg/DisplacementCommand', i))
+            time.sleep(0.002)
+        wait_for(lambda: db_count(bag) >= n, 10.0)
+        proc.kill()
+    assert not (bag / 'metadata.yaml').exists()
+    record = read_bag(bag)
+    assert not record.complete
+    steps = [m.step for _, m in record.topics['/displacement_command']]
+    assert len(steps) >= n - 1 and steps == list(range(len(steps)))
+
+
+def test_recorder_refuses_an_existing_bag(tmp_path):
+    proc = NodeProcess('airspring_integrator', 'recorder', ros_args=['-p', f'bag:={tmp_path}'])
+    try:
+        assert proc.wait(30) == graph.EXIT_BAD_PARAMETER
+    finally:
+        proc.stop()
+
+
+@pytest.fixture
+def timed_bag(tmp_path):
+    """11 displacement commands and 11 limit events, 100 ms apart (1.0 s in all)."""
+    bag = tmp_path / 'timed'
+    with BagWriter(bag) as writer:
+        for i in range(11):
+            t = 10**18 + i * 100_000_000
+            writer.write('/displacement_command', 'airspring_msgs/msg/DisplacementCommand',
+                         graph.STEP_QOS, t, serialize_message(DisplacementCommand(step=i)))
+            writer.write('/limit_event', 'airspring_msgs/msg/LimitEvent', graph.LATCHED_QOS,
+                         t + 1, serialize_message(LimitEvent(step=i)))
+    return bag
+
+
+@pytest.mark.parametrize('rate', [1.0, 4.0])
+def test_replay_republishes_with_scaled_timing(timed_bag, rate):
+    with ros_node('replay_probe') as (node, executor):
+        got = []
+        events = []
+        node.create_subscription(DisplacementCommand, graph.DISPLACEMENT_COMMAND,
+                                 lambda m: got.append((time.monotonic(), m.step)), graph.STEP_QOS)
+        node.create_subscription(LimitEvent, graph.LIMIT_EVENT, events.append, graph.LATCHED_QOS)
+        proc = subprocess.Popen([str(executable('airspring_integrator', 'replay')),
+                                 str(timed_bag), '--rate', str(rate),
+                                 '--topics', 'displacement_command'],
+                                stdin=subprocess.DEVNULL, start_new_session=True)
+        try:
+            assert spin_until(executor, lambda: len(got) >= 11, 30.0), len(got)
+            assert proc.wait(30) == 0
+            spin_until(executor, lambda: False, 0.3)  # nothing more may arrive
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+    assert [s for _, s in got] == list(range(11))
+    assert events == []  # --topics filtered limit_event out
+    span = got[-1][0] - got[0][0]
+    assert 0.6 / rate <= span <= 1.6 / rate + 0.1, span
+
+
+def test_replay_rejects_bad_input(tmp_path, timed_bag):
+    replay = str(executable('airspring_integrator', 'replay'))
+    for argv in ([str(tmp_path / 'missing')], [str(timed_bag), '--rate', '0'],
+                 [str(timed_bag), '--topics', 'nope']):
+        proc = subprocess.run([replay, *argv], capture_output=True, text=True, timeout=30)
+        assert proc.returncode == 2, argv
+        assert proc.stderr.startswith('error: ') and proc.stderr.count('\n') == 1, proc.stderr

@@ -1,0 +1,217 @@
+"""The pseudo-dynamic test as a graph of real processes over real DDS, recorded to bags."""
+
+import json
+import math
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from airspring_msgs.msg import PressureMeasurement, ReactionMeasurement, TestStatus
+from std_srvs.srv import Trigger
+
+from airspring_integrator.bag import bag_series, read_bag
+from airspring_integrator.processes import executable
+from airspring_rig_sim import graph as topics
+from graphs import graph
+from rostest import ros_node, spin_until
+
+CASE = 'paper-step-10kN'
+STEPS = 200
+SUMMARY = ('peak_displacement', 'time_of_peak', 'period', 'peak_force', 'k_min', 'k_max',
+           'steps')
+
+
+def airspring(*args, cwd, timeout=180):
+    out = subprocess.run([str(executable('airspring_integrator', 'airspring')), *args],
+                         capture_output=True, text=True, timeout=timeout, cwd=cwd)
+    return out
+
+
+@pytest.fixture(scope='module')
+def sim_run(tmp_path_factory):
+    """One `airspring run` of the paper case on the noise-free sim rig, and the simulation."""
+    cwd = tmp_path_factory.mktemp('run')
+    out = airspring('run', '--case', CASE, '--json', cwd=cwd)
+    assert out.returncode == 0, out.stderr
+    run = json.loads(out.stdout)
+    out = airspring('simulate', '--case', CASE, '--json', cwd=cwd)
+    assert out.returncode == 0, out.stderr
+    sim = json.loads(out.stdout)
+    return cwd, run, sim
+
+
+def test_run_agrees_with_simulate_within_half_a_percent(sim_run):
+    _, run, sim = sim_run
+    for key in ('peak_displacement', 'time_of_peak', 'period'):
+        assert run[key] == pytest.approx(sim[key], rel=5e-3), key
+    # Noise off, the only difference is the regulator's 1 Pa settling band.
+    assert run['peak_displacement'] == pytest.approx(sim['peak_displacement'], rel=1e-4)
+    assert run['steps'] == sim['steps'] == STEPS
+    assert run['ignored_messages'] == 0
+    assert run['complete'] is True and run['final_state'] == 'DONE'
+    assert run['steps_per_second'] > 0
+
+
+def test_run_writes_bag_plot_and_summary(sim_run):
+    cwd, run, _ = sim_run
+    bag = cwd / run['bag']
+    run_dir = bag.parent
+    assert (bag / 'metadata.yaml').is_file()
+    assert (run_dir / 'report.png').stat().st_size > 10_000
+    saved = json.loads((run_dir / 'summary.json').read_text())
+    assert saved['peak_displacement'] == run['peak_displacement']
+
+
+def test_bag_holds_every_step_once_in_order(sim_run):
+    cwd, run, _ = sim_run
+    record = read_bag(cwd / run['bag'])
+    for topic in (topics.DISPLACEMENT_COMMAND, topics.PRESSURE_SETPOINT, topics.REACTION,
+                  topics.PRESSURE, topics.SPECIMEN_STROKE, topics.SPECIMEN_FORCE):
+        steps = [int(m.step) for _, m in record.topic(topic)]
+        assert steps == list(range(STEPS + 1)), topic
+    status = [(int(m.step), int(m.state)) for _, m in record.topic(topics.STATUS)]
+    running = [s for s, state in status if state == TestStatus.STATE_RUNNING and s > 0]
+    assert sorted(set(running)) == list(range(1, STEPS))
+    assert status[-1] == (STEPS, TestStatus.STATE_DONE)
+    params = record.parameters
+    assert params['case'] == CASE and params['mass'] == 50.0 and 'software_version' in params
+
+
+def test_report_from_the_bag_alone_equals_the_run(sim_run):
+    cwd, run, _ = sim_run
+    out = airspring('report', run['bag'], '--json', '--plot', 'again.png', cwd=cwd)
+    assert out.returncode == 0, out.stderr
+    rep = json.loads(out.stdout)
+    for key in SUMMARY + ('ignored_messages', 'final_state'):
+        assert rep[key] == run[key], key
+    assert (cwd / 'again.png').is_file()
+
+
+def test_run_with_noise_stays_within_what_the_noise_explains(sim_run, tmp_path):
+    _, run, sim = sim_run
+    out = airspring('run', '--case', CASE, '--json', '--set', 'load_cell_noise=20',
+                    '--set', 'lvdt_resolution=5e-6', '--set', 'seed=3', cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    noisy = json.loads(out.stdout)
+    # 20 N of load-cell noise against ~24 kN of dynamic force: 0.1 %; 5 um LVDT steps are not
+    # fed back (the commanded stroke is integrated). Allow 1 %, and require a visible effect.
+    for key in ('peak_displacement', 'period'):
+        assert noisy[key] == pytest.approx(sim[key], rel=1e-2), key
+    assert noisy['peak_displacement'] != run['peak_displacement']
+
+
+def test_bag_path_is_refused_when_it_exists(tmp_path):
+    (tmp_path / 'taken').mkdir()
+    out = airspring('run', '--case', CASE, '--bag', 'taken', cwd=tmp_path)
+    assert out.returncode == 2
+    assert 'taken already exists' in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
+def committed_strokes(bag):
+    s = bag_series(bag)
+    return s.step, s.stroke_command
+
+
+def test_pause_and_resume_gives_the_uninterrupted_result(sim_run, tmp_path):
+    cwd, run, _ = sim_run
+    ref_steps, ref_u = committed_strokes(cwd / run['bag'])
+    with graph(tmp_path, CASE, {'pause_at_step': 50}) as procs:
+        with ros_node('probe') as (node, executor):
+            status = []
+            node.create_subscription(TestStatus, topics.STATUS, status.append,
+                                     topics.STATUS_QOS)
+            assert spin_until(executor, lambda: any(
+                m.state == TestStatus.STATE_PAUSED for m in status), 60.0)
+            paused = [m for m in status if m.state == TestStatus.STATE_PAUSED][-1]
+            assert paused.step == 50
+            # Paused means paused: nothing moves for 1.5 s.
+            n = len(status)
+            spin_until(executor, lambda: False, 1.5)
+            assert all(m.step == 50 for m in status[n:])
+            client = node.create_client(Trigger, 'resume_test')
+            assert client.wait_for_service(timeout_sec=10.0)
+            future = client.call_async(Trigger.Request())
+            assert spin_until(executor, future.done, 10.0) and future.result().success
+            assert spin_until(executor, lambda: status[-1].state == TestStatus.STATE_DONE, 60.0)
+        assert procs['integrator'].wait(timeout=30) == 0
+    steps, u = committed_strokes(tmp_path / 'bag')
+    np.testing.assert_array_equal(steps, ref_steps)
+    np.testing.assert_array_equal(u, ref_u)
+
+
+def test_stale_duplicate_and_nan_messages_are_ignored_and_counted(tmp_path):
+    sets = {'duration': 0.02, 'delay': 0.3}
+
+    def trajectory(inject):
+        sub = tmp_path / ('inject' if inject else 'clean')
+        sub.mkdir()
+        with graph(sub, CASE, sets) as procs:
+            with ros_node('probe') as (node, executor):
+                status = []
+                node.create_subscription(TestStatus, topics.STATUS, status.append,
+                                         topics.STATUS_QOS)
+                reaction = node.create_publisher(ReactionMeasurement, topics.REACTION,
+                                                 topics.STEP_QOS)
+                pressure = node.create_publisher(PressureMeasurement, topics.PRESSURE,
+                                                 topics.STEP_QOS)
+                assert spin_until(executor, lambda: any(m.step >= 5 for m in status), 60.0)
+                if inject:
+                    # Awaiting step 6 (its reaction is delayed 0.3 s by the rig): a stale and a
+                    # duplicate step, a future step, NaN for the awaited step.
+                    reaction.publish(ReactionMeasurement(step=4, stroke=0.0, force=1e6))
+                    reaction.publish(ReactionMeasurement(step=5, stroke=0.0, force=1e6))
+                    reaction.publish(ReactionMeasurement(step=99, stroke=0.0, force=1e6))
+                    reaction.publish(ReactionMeasurement(step=6, stroke=0.0, force=math.nan))
+                    pressure.publish(PressureMeasurement(step=6, pressure_gauge=math.inf))
+                assert spin_until(executor, lambda: status and status[-1].state
+                                  == TestStatus.STATE_DONE, 60.0)
+                final = status[-1]
+            assert procs['integrator'].wait(timeout=30) == 0
+        return final, bag_series(sub / 'bag')
+
+    clean_final, clean = trajectory(False)
+    final, injected = trajectory(True)
+    assert clean_final.ignored_messages == 0
+    assert final.ignored_messages == 5
+    np.testing.assert_array_equal(injected.stroke_command, clean.stroke_command)
+    np.testing.assert_array_equal(injected.force, clean.force)
+
+
+def test_killed_integrator_leaves_a_readable_bag_up_to_the_last_step(sim_run, tmp_path):
+    cwd, run, _ = sim_run
+    ref_steps, ref_u = committed_strokes(cwd / run['bag'])
+    with graph(tmp_path, CASE, {'delay': 0.01}) as procs:
+        with ros_node('probe') as (node, executor):
+            status = []
+            node.create_subscription(TestStatus, topics.STATUS, status.append,
+                                     topics.STATUS_QOS)
+            assert spin_until(executor, lambda: status and status[-1].step >= 80, 60.0)
+            procs['integrator'].kill()
+            last = status[-1].step
+    s = bag_series(tmp_path / 'bag')
+    assert s.step[-1] >= last >= 80
+    np.testing.assert_array_equal(s.step, np.arange(s.step[-1] + 1))
+    np.testing.assert_array_equal(s.stroke_command, ref_u[:s.step.size])
+    assert np.isfinite(s.force).all()
+
+
+def test_replay_backend_reproduces_the_recorded_trajectory(sim_run):
+    cwd, run, _ = sim_run
+    out = airspring('run', '--case', CASE, '--backend', 'replay', '--bag', run['bag'], '--json',
+                    cwd=cwd)
+    assert out.returncode == 0, out.stderr
+    again = json.loads(out.stdout)
+    ref_steps, ref_u = committed_strokes(cwd / run['bag'])
+    steps, u = committed_strokes(cwd / again['bag'])
+    np.testing.assert_array_equal(steps, ref_steps)
+    np.testing.assert_allclose(u, ref_u, rtol=0, atol=1e-15)
+    # And with another virtual mass, the recorded specimen gives the simulated answer.
+    out = airspring('run', '--case', CASE, '--backend', 'replay', '--bag', run['bag'], '--json',
+                    '--set', 'mass=60', cwd=cwd)
+    heavier = json.loads(out.stdout)
+    sim = json.loads(airspring('simulate', '--case', CASE, '--set', 'mass=60', '--json',
+                               cwd=cwd).stdout)
+    assert heavier['period'] == pytest.approx(sim['period'], rel=5e-3)
+    assert heavier['period'] > run['period'] * 1.05
