@@ -19,6 +19,9 @@ def pytest_configure(config):
     os.environ['ROS_DOMAIN_ID'] = str(_claim.domain_id)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+    # airspring_msgs/TestStatus is a message, not a test class.
+    from airspring_msgs.msg import TestStatus
+    TestStatus.__test__ = False
 
 
 def pytest_report_header(config):

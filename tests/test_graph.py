@@ -191,7 +191,8 @@ def test_killed_integrator_leaves_a_readable_bag_up_to_the_last_step(sim_run, tm
             procs['integrator'].kill()
             last = status[-1].step
     s = bag_series(tmp_path / 'bag')
-    assert s.step[-1] >= last >= 80
+    # The status in flight when the integrator died may not have reached the recorder.
+    assert s.step[-1] >= last - 1 and last >= 80
     np.testing.assert_array_equal(s.step, np.arange(s.step[-1] + 1))
     np.testing.assert_array_equal(s.stroke_command, ref_u[:s.step.size])
     assert np.isfinite(s.force).all()

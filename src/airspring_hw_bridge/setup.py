@@ -6,9 +6,11 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
+    package_data={package_name: ['maps/*.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/maps', ['airspring_hw_bridge/maps/default.yaml']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -17,5 +19,10 @@ setup(
     description='Hardware bridge of airspring: the rig interfaces backed by real devices.',
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
-    entry_points={'console_scripts': []},
+    entry_points={
+        'console_scripts': [
+            'rig = airspring_hw_bridge.rig_node:main',
+            'pressure_controller = airspring_hw_bridge.pressure_controller_node:main',
+        ],
+    },
 )

@@ -243,7 +243,7 @@ def _database(path: pathlib.Path) -> pathlib.Path:
 
 def _connect(db: pathlib.Path) -> sqlite3.Connection:
     try:
-        conn = sqlite3.connect(f'file:{db}?mode=rw', uri=True, timeout=1.0)
+        conn = sqlite3.connect(f'file:{db}?mode=rw', uri=True, timeout=0.2)
         conn.execute('SELECT count(*) FROM messages').fetchone()
         return conn
     except sqlite3.DatabaseError as exc:
@@ -569,3 +569,24 @@ def bag_series(path) -> BagSeries:
         parameters=record.parameters,
         complete=record.complete,
     )
+
+
+def copy_committed(source, writer: 'BagWriter', last_step: int, qos_by_topic: Mapping) -> int:
+    """Copy the messages of steps 0..last_step of bag `source` into `writer`, unchanged.
+
+    Used to resume a test: the new bag starts with the committed part of the old one, so it
+    alone is a complete record. Messages without a step (parameters) are not copied; the
+    resumed integrator publishes its own. Returns the number of messages copied.
+    """
+    store = typestore()
+    n = 0
+    for topic, type_name, ts, data in read_raw(source):
+        matches = [n for n in qos_by_topic if topic == '/' + n or topic.endswith('/' + n)]
+        if not matches:
+            continue
+        msg = store.deserialize_cdr(data, type_name)
+        if not hasattr(msg, 'step') or int(msg.step) > last_step:
+            continue
+        writer.write(topic, type_name, qos_by_topic[max(matches, key=len)], ts, data)
+        n += 1
+    return n

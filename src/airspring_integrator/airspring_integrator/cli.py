@@ -6,6 +6,7 @@ Errors in what the user typed are one line on stderr and exit code 2, never a tr
 import argparse
 import csv
 import math
+import pathlib
 import sys
 import warnings
 
@@ -138,11 +139,21 @@ def _print_summary(title: str, summ: dict) -> None:
 
 
 def cmd_run(args) -> int:
-    from airspring_integrator.run import RunError, run
+    from airspring_integrator.run import RunError, resume_parameters, run
 
-    p = _params(args)
+    last = None
+    if args.resume:
+        if args.case or args.set:
+            raise UsageError('--resume takes the parameters recorded in the bag; do not give '
+                             '--case or --set with it')
+        if not pathlib.Path(args.resume).is_dir():
+            raise UsageError(f'bag {args.resume} does not exist')
+        p, last = resume_parameters(args.resume)
+    else:
+        p = _params(args)
     try:
-        summ = run(p, backend=args.backend, bag=args.bag, quiet=args.json)
+        summ = run(p, backend=args.backend, bag=args.bag, quiet=False,
+                   resume_last_step=last)
     except RunError as exc:
         raise UsageError(str(exc)) from None
     code = summ.pop('exit_code')
@@ -216,6 +227,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--bag', metavar='PATH', help='bag directory to create (refused if it exists;'
                    ' default runs/<case>-<timestamp>/bag); with --backend replay: the recorded '
                    'test to replay')
+    p.add_argument('--resume', metavar='BAG', help='continue an interrupted test from the last '
+                   'committed step of its bag, with the parameters recorded there')
     p.add_argument('--json', action='store_true', help='print the summary as JSON')
     p.set_defaults(func=cmd_run)
 
@@ -230,6 +243,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--rate', type=float, default=1.0, help='playback rate factor (default 1)')
     p.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
     p.set_defaults(func=cmd_replay)
+
+    def cmd_device_sim(args) -> int:
+        from airspring_hw_bridge.device_sim import serve
+
+        params = _params(args)
+        return serve(params, host=args.host, port=args.port, regmap=args.map or params['hw.map'],
+                     faults=args.fault or (), log=args.log)
+
+    p = sub.add_parser('device-sim', help='Modbus TCP simulator of the test machine and the '
+                       'pressure regulator (the bellows physics of the case behind it)')
+    p.add_argument('--case', help='case whose spring and rig parameters the devices simulate')
+    p.add_argument('--set', action='append', metavar='KEY=VALUE',
+                   help='override a parameter (repeatable), SI units')
+    p.add_argument('--host', default='127.0.0.1', help='address to listen on (default loopback)')
+    p.add_argument('--port', type=int, default=5020, help='TCP port (default 5020; 0 = any free '
+                   'port, printed at start)')
+    p.add_argument('--map', metavar='FILE', help='register map YAML (default: the packaged map)')
+    p.add_argument('--fault', action='append', metavar='KIND[:KEY=VALUE,...]',
+                   help='fault switch (repeatable): drop, freeze, nan, value, slow; e.g. '
+                   'drop:at_step=50,down=2 or nan:register=force,at_step=20 (docs/hardware.md)')
+    p.add_argument('--log', metavar='FILE', help='command log, JSON lines (every applied move '
+                   'and set-point with its step)')
+    p.set_defaults(func=cmd_device_sim)
     return parser
 
 

@@ -13,7 +13,7 @@ import yaml
 
 from airspring_integrator.loads import LOAD_CASES
 from airspring_rig_sim.parameters import (Param, REGULATOR_PARAMETERS, RIG_PARAMETERS,
-                                          SPRING_PARAMETERS, resolve, table_by_name)
+                                          SPRING_PARAMETERS, HW_PARAMETERS, resolve, table_by_name)
 
 POLICIES = ('abort', 'hold')
 
@@ -66,6 +66,8 @@ TEST_PARAMETERS = (
           'integrator waits for before it starts'),
     Param('pause_at_step', 0, '', 'pause the test after this step (0 = never); resume with the '
           'resume_test service', low=0),
+    Param('resume_from', '', '', 'bag of an interrupted test to continue from its last '
+          'committed step (set by airspring run --resume)', read_only=True),
     Param('autostart', True, '', 'start the test as soon as the nodes are there (else wait for '
           'the start service)'),
     Param('curve_stroke', 0.05, 'm', 'largest stroke of the static force-stroke curve', low=0.0),
@@ -75,7 +77,7 @@ TEST_PARAMETERS = (
 # Everything a test is made of: the integrator declares all of it (so the parameters it records
 # are a complete description of the test), each simulated node declares its own table.
 PARAMETERS = table_by_name(SPRING_PARAMETERS, TEST_PARAMETERS, RIG_PARAMETERS,
-                           REGULATOR_PARAMETERS)
+                           REGULATOR_PARAMETERS, HW_PARAMETERS)
 
 
 class CaseError(ValueError):

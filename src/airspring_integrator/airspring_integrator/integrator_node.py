@@ -35,6 +35,12 @@ class IntegratorNode(Node):
         params = declare(self, tuple(config.PARAMETERS.values()))
         self.loop = loop.PseudoDynamicLoop(params)
         self.params = params
+        if params['resume_from']:
+            from airspring_integrator.bag import bag_series
+            rec = bag_series(params['resume_from'])
+            last = self.loop.restore(rec.step, rec.t, rec.stroke_command, rec.force,
+                                     rec.pressure)
+            self.get_logger().info(f'resuming {params["resume_from"]} after step {last}')
         self.finished = False
         self.exit_code = graph.EXIT_OK
         self._sent_at = None
@@ -42,6 +48,7 @@ class IntegratorNode(Node):
         self._sent_step = None
         self._ready_since = None
         self._status_at = 0.0
+        self._watchdog_hold = False
         self._wait_for = [n.strip() for n in params['wait_for_nodes'].split(',') if n.strip()]
 
         self._cmd_pub = self.create_publisher(DisplacementCommand, graph.DISPLACEMENT_COMMAND,
@@ -72,10 +79,26 @@ class IntegratorNode(Node):
 
     # ----- message handlers ------------------------------------------------------------------
     def _on_reaction(self, msg: ReactionMeasurement) -> None:
+        if self._recorder_behind():
+            self.loop.ignored += 1
+            return
         self._after(self.loop.on_reaction(msg.step, msg.stroke, msg.force))
 
     def _on_pressure(self, msg: PressureMeasurement) -> None:
+        if self._recorder_behind():
+            self.loop.ignored += 1
+            return
         self._after(self.loop.on_pressure(msg.step, msg.pressure_gauge, msg.settled))
+
+    def _recorder_behind(self) -> bool:
+        """While a watchdog hold lasts (a rig-side node was lost, maybe restarted): True until
+        the recorder has matched at least the publishers we have, so that the answer we accept
+        is also in the bag. Measurements meanwhile are ignored; the command is re-sent later."""
+        if not self._watchdog_hold or 'recorder' not in self._wait_for:
+            return False
+        rec = self._recorder_matched or {}
+        return (rec.get(graph.REACTION, 0) < self._reaction_sub.get_publisher_count()
+                or rec.get(graph.PRESSURE, 0) < self._pressure_sub.get_publisher_count())
 
     def _on_foreign_status(self, msg: TestStatus) -> None:
         # An abort published by any other node of the test stops this one too.
@@ -87,6 +110,7 @@ class IntegratorNode(Node):
     def _after(self, command) -> None:
         """Publish what the loop decided after a message or an operator action."""
         if command is not None:
+            self._watchdog_hold = False
             self._send(command)
             self._publish_status()
         elif self.loop.last is not None and self.loop.command is not None and \
@@ -198,8 +222,9 @@ class IntegratorNode(Node):
             self.loop.trip = loop.LimitTrip(self.loop.command.step, 'abort_timeout', total,
                                             self.params['abort_timeout'], False, self.loop.reason)
             self._after(None)
-        elif waited > self.params['step_timeout']:
+        elif waited > self.params['step_timeout'] and not self._recorder_behind():
             if state == loop.RUNNING:
+                self._watchdog_hold = True
                 self.loop.hold(f'watchdog: no measurement for step {self.loop.command.step} in '
                                f'{waited:.1f} s; holding and re-sending')
                 self.get_logger().warn(self.loop.reason)

@@ -32,6 +32,12 @@ class DomainClaim:
             env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         return env
 
+    @property
+    def fd(self) -> int:
+        """The lock's file descriptor: pass it to child processes (`pass_fds`) and the domain
+        stays claimed for as long as any of them lives, even if their parent is killed."""
+        return self._fd
+
     def release(self) -> None:
         if self._fd >= 0:
             os.close(self._fd)

@@ -92,12 +92,49 @@ class PseudoDynamicLoop:
         self._awaited = _Awaited()
         self._pause_requested = False
 
+    # ----- resuming --------------------------------------------------------------------------
+    def restore(self, steps, times, strokes, forces, pressures) -> int:
+        """Rebuild the state after committed steps 0..k of a recorded test; returns k.
+
+        The stepper is replayed through the recorded measured forces (its full state, velocity
+        and acceleration included, follows from them); every stroke it proposes must equal the
+        recorded command, else the record does not belong to these parameters.
+        """
+        if self.state != IDLE or self.last is not None:
+            raise RuntimeError('restore needs a fresh loop')
+        if len(steps) < 1 or steps[0] != 0 or list(steps) != list(range(len(steps))):
+            raise ValueError('a resumable record holds steps 0, 1, 2, ... without gaps')
+        self.reference_force = float(forces[0])
+        self.stepper = self.experiment.stepper(r0=0.0)
+        u0 = self.experiment.u0
+        self.last = Committed(0, 0.0, u0, u0, self.reference_force, 0.0,
+                              self.experiment.pressure_setpoint(u0), float(pressures[0]))
+        for n in range(1, len(steps)):
+            u = self.stepper.propose()
+            if not math.isclose(u, strokes[n], rel_tol=1e-12, abs_tol=1e-15):
+                raise ValueError(f'the record does not match its parameters: step {n} '
+                                 f'commanded {strokes[n]!r} m, replay gives {u!r} m')
+            r = float(forces[n]) - self.reference_force
+            self.stepper.commit(r)
+            self.last = Committed(n, float(times[n]), u, u, float(forces[n]), r,
+                                  self.experiment.pressure_setpoint(u), float(pressures[n]))
+        self.command = Command(self.last.step, self.last.time, self.last.stroke,
+                               self.last.pressure_setpoint)
+        return self.last.step
+
     # ----- operator actions ------------------------------------------------------------------
     def start(self) -> Optional[Command]:
-        """Start the test: returns the command of step 0 (the hold at u0)."""
+        """Start the test: the command of step 0 (the hold at u0), or, after `restore`, of the
+        step after the last committed one."""
         if self.state != IDLE:
             raise RuntimeError(f'cannot start: test is {STATE_NAMES[self.state]}')
         self.state = RUNNING
+        if self.last is not None:
+            if self.last.step >= self.n_steps:
+                self.state = DONE
+                self.reason = f'{self.n_steps} steps done'
+                return None
+            return self._propose()
         u0 = self.experiment.u0
         return self._issue(Command(0, 0.0, u0, self.experiment.pressure_setpoint(u0)))
 

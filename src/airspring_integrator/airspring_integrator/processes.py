@@ -8,12 +8,25 @@ rclpy process occasionally ignores its first SIGINT. Fast DDS shared-memory segm
 
 import os
 import pathlib
+import re
 import signal
 import subprocess
 import time
 from typing import IO, Optional, Sequence
 
 from ament_index_python.packages import get_package_prefix
+
+
+def _die_with_parent() -> None:
+    """In the child: get SIGTERM when the process that started us dies (Linux prctl), so a
+    killed `airspring run` does not leave its nodes running."""
+    try:
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:  # pragma: no cover - not Linux
+        pass
 
 
 def executable(package: str, name: str) -> pathlib.Path:
@@ -29,7 +42,7 @@ class NodeProcess:
 
     def __init__(self, package: str, name: str, ros_args: Sequence[str] = (),
                  env: Optional[dict] = None, log: Optional[IO] = None,
-                 prefix: Sequence[str] = ()):
+                 prefix: Sequence[str] = (), pass_fds: Sequence[int] = ()):
         self.package = package
         self.name = name
         cmd = [*prefix, str(executable(package, name))]
@@ -40,7 +53,8 @@ class NodeProcess:
                                       stdout=log if log is not None else subprocess.DEVNULL,
                                       stderr=subprocess.STDOUT if log is not None
                                       else subprocess.DEVNULL,
-                                      start_new_session=True)
+                                      start_new_session=True, preexec_fn=_die_with_parent,
+                                      pass_fds=tuple(pass_fds))
         self.killed = False
 
     @property
@@ -80,38 +94,101 @@ class NodeProcess:
         self.popen.wait()
 
 
-def clean_fastdds_shm(pids: Sequence[int], shm: pathlib.Path = pathlib.Path('/dev/shm')) -> int:
-    """Remove Fast DDS shared-memory files whose owning process is gone; returns the count.
-
-    Fast DDS names its port segments fastrtps_port<N> with a lock file, and per-participant
-    segments fastrtps_<guid>; a segment whose lock is not held by a live process is stale. We
-    remove the segments of processes that had to be SIGKILLed, identified by lock files no live
-    process holds (fcntl probe), and leave everything else alone.
-    """
-    import fcntl
-
-    removed = 0
-    if not shm.is_dir():
-        return 0
-    for lock in shm.glob('*fastrtps*_el'):
-        try:
-            fd = os.open(lock, os.O_RDWR)
-        except OSError:
+def _held_flock_inodes(locks: pathlib.Path = pathlib.Path('/proc/locks')) -> Optional[set]:
+    """(device, inode) of every file some live process holds a flock on; None if unreadable."""
+    held = set()
+    try:
+        text = locks.read_text()
+    except OSError:
+        return None
+    for line in text.splitlines():
+        fields = line.split()
+        if '->' in fields:  # a waiter, not a holder
             continue
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
-            continue  # still in use by a live participant
+            kind, where = fields[1], fields[5]
+            major, minor, inode = where.split(':')
+        except (IndexError, ValueError):
+            continue
+        if kind == 'FLOCK':
+            held.add((os.makedev(int(major, 16), int(minor, 16)), int(inode)))
+    return held
+
+
+def _lock_is_held(lock: pathlib.Path, held: Optional[set]) -> bool:
+    """True when a live process holds a flock (shared or exclusive) on `lock`."""
+    import fcntl
+
+    try:
+        st = lock.stat()
+    except FileNotFoundError:
+        return True  # gone meanwhile: nothing for us to decide
+    if held is not None:
+        return (st.st_dev, st.st_ino) in held
+    try:  # no /proc/locks: probe (briefly takes the lock, as `fastdds shm clean` does)
+        fd = os.open(lock, os.O_RDONLY)
+    except OSError:
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
         os.close(fd)
-        base = str(lock)[:-3]
-        for path in (pathlib.Path(base), lock, pathlib.Path(base + '_sl')):
+    return False
+
+
+_SEGMENT_LOCK = re.compile(r'^fastrtps_[0-9a-f]{16}_el$')
+_PORT_LOCK = re.compile(r'^fastrtps_port(\d{1,5})_el$')
+
+
+def clean_fastdds_shm(pids: Sequence[int] = (), shm: pathlib.Path = pathlib.Path('/dev/shm'),
+                      min_age: float = 1.0) -> int:
+    """Remove the Fast DDS shared-memory files that no live process holds; returns the count.
+
+    What a SIGKILLed rclpy process leaves in /dev/shm (Fast DDS 2.14, checked on the build VM):
+    its participant segment ``fastrtps_<16 hex>`` with its lock ``fastrtps_<16 hex>_el``, and
+    for each shared-memory port it listened on ``fastrtps_port<N>``, ``fastrtps_port<N>_el`` and
+    the named semaphore ``sem.fastrtps_port<N>_mutex``. Every live owner holds a flock on the
+    ``_el`` file (exclusive for segments, shared for ports) that the kernel drops when the process
+    dies, so a lock file that nobody holds marks stale files -- the rule of `fastdds shm clean`.
+    Held locks are read from /proc/locks, so a live participant is never disturbed (taking the
+    lock to probe it could make a participant that opens the port at that instant fail).
+    Lock files younger than `min_age` [s] are skipped: they may belong to a participant that
+    has created but not yet locked them. Files without a lock file are left alone.
+
+    :param pids: the processes that were killed (informational: Fast DDS names its files by a
+        random id, not by pid, so staleness is decided by the locks alone).
+    :param shm: the shared-memory directory.
+    """
+    _ = pids
+    if not shm.is_dir():
+        return 0
+    held = _held_flock_inodes()
+    now = time.time()
+    removed = 0
+    for lock in sorted(shm.iterdir()):
+        name = lock.name
+        port = _PORT_LOCK.match(name)
+        if not (port or _SEGMENT_LOCK.match(name)):
+            continue
+        try:
+            if now - lock.stat().st_mtime < min_age:
+                continue
+        except FileNotFoundError:
+            continue
+        if _lock_is_held(lock, held):
+            continue
+        base = name[:-3]
+        files = [shm / base, lock]
+        if port:
+            files.append(shm / f'sem.{base}_mutex')
+        for path in files:
             try:
                 path.unlink()
                 removed += 1
             except FileNotFoundError:
                 pass
-    _ = pids
     return removed
 
 

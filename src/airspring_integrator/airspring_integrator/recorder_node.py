@@ -16,7 +16,7 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from airspring_integrator.bag import (KEY_SOFTWARE_VERSION, KEY_TEST_PARAMETERS, STORAGES,
-                                      BagWriter)
+                                      BagWriter, copy_committed)
 from airspring_rig_sim.graph import (PARAMETERS_QOS, RECORDED_TOPICS, RECORDER_MATCHED,
                                     TEST_PARAMETERS, run_node)
 
@@ -36,6 +36,11 @@ class Recorder(Node):
             description='output bag directory; must not exist', read_only=True))
         self.declare_parameter('storage', 'sqlite3', ParameterDescriptor(
             description='storage plugin: sqlite3 (kill-safe) or mcap', read_only=True))
+        self.declare_parameter('seed_bag', '', ParameterDescriptor(
+            description='bag of an interrupted test whose committed steps start this bag '
+                        '(airspring run --resume)', read_only=True))
+        self.declare_parameter('seed_last_step', -1, ParameterDescriptor(
+            description='last committed step of seed_bag to copy', read_only=True))
         path = self.get_parameter('bag').value
         storage = self.get_parameter('storage').value
         if not path:
@@ -47,6 +52,12 @@ class Recorder(Node):
             self.writer = BagWriter(path, storage)
         except FileExistsError as exc:
             raise ValueError(str(exc)) from None
+        seed = self.get_parameter('seed_bag').value
+        if seed:
+            qos = {name: q for name, _, q in RECORDED_TOPICS}
+            n = copy_committed(seed, self.writer, self.get_parameter('seed_last_step').value, qos)
+            self.get_logger().info(f'copied {n} messages of steps 0..'
+                                   f'{self.get_parameter("seed_last_step").value} from {seed}')
         if storage == 'mcap':
             self.get_logger().warn('mcap bags are readable only if the recorder is closed '
                                    'cleanly; use storage sqlite3 to survive a crash')

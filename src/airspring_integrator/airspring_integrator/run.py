@@ -22,6 +22,8 @@ BACKENDS = {
     'sim': (('airspring_rig_sim', 'rig', 'rig'), ('airspring_rig_sim', 'bellows', 'bellows'),
             ('airspring_rig_sim', 'pressure_controller', 'pressure_controller')),
     'replay': (('airspring_rig_sim', 'replay_rig', 'rig'),),
+    'hw': (('airspring_hw_bridge', 'rig', 'rig'),
+           ('airspring_hw_bridge', 'pressure_controller', 'pressure_controller')),
 }
 
 
@@ -38,6 +40,10 @@ def replay_table(source_bag, path: pathlib.Path) -> pathlib.Path:
         for row in zip(rec.stroke_command, rec.force, rec.pressure):
             w.writerow([repr(float(v)) for v in row])
     return path
+
+
+# How often `run` restarts a crashed rig-side node before it gives up.
+MAX_RESTARTS = 3
 
 
 class RunError(Exception):
@@ -135,9 +141,32 @@ def _printer(total_steps: int, stream=sys.stderr):
     return show
 
 
+def resume_parameters(source_bag) -> tuple:
+    """(parameters, last committed step) of an interrupted test's bag, for `run(resume=...)`."""
+    from airspring_integrator.bag import bag_series
+
+    rec = bag_series(source_bag)
+    if len(rec) == 0:
+        raise ValueError(f'bag {source_bag} holds no committed step to resume from')
+    if list(rec.step) != list(range(len(rec))):
+        raise ValueError(f'bag {source_bag} has gaps in its committed steps')
+    known = {k: v for k, v in rec.parameters.items() if k in config.PARAMETERS}
+    if not known:
+        raise ValueError(f'bag {source_bag} holds no test parameters')
+    # The bellows is still pressurized where the interrupted test left it.
+    params = config.resolve(config.PARAMETERS, {**known, 'resume_from': str(source_bag),
+                                                'start_pressure_gauge': float(rec.pressure[-1])})
+    return params, int(rec.step[-1])
+
+
 def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
-        quiet: bool = False, extra_env: Optional[dict] = None) -> dict:
-    """Run one test; returns the summary (report.report keys) with 'exit_code'."""
+        quiet: bool = False, extra_env: Optional[dict] = None,
+        resume_last_step: Optional[int] = None) -> dict:
+    """Run one test; returns the summary (report.report keys) with 'exit_code'.
+
+    With `params['resume_from']` set (see `resume_parameters`) the new bag starts with the
+    committed steps 0..resume_last_step of that bag and the integrator continues after them.
+    """
     from airspring_integrator import report as reportmod
 
     out, bag_path = prepare(params, bag, backend)
@@ -164,13 +193,18 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
     aborted_by_user = False
     try:
         def start(pkg, exe, *ros_args):
-            log = open(out / 'logs' / f'{exe}.log', 'w')
+            log = open(out / 'logs' / f'{exe}.log', 'a')
             logs.append(log)
             procs.append(NodeProcess(pkg, exe, ros_args=['--params-file', str(case_file),
-                                                         *ros_args], env=env, log=log))
+                                                         *ros_args], env=env, log=log,
+                                     pass_fds=(claim.fd,)))
             return procs[-1]
 
-        recorder = start('airspring_integrator', 'recorder', '-p', f'bag:={bag_path}')
+        seed = []
+        if params.get('resume_from'):
+            seed = ['-p', f'seed_bag:={params["resume_from"]}',
+                    '-p', f'seed_last_step:={resume_last_step}']
+        recorder = start('airspring_integrator', 'recorder', '-p', f'bag:={bag_path}', *seed)
         for pkg, exe, _ in nodes:
             start(pkg, exe, *node_args.get(exe, []))
         progress = _printer(int(round(params['duration'] / params['dt']))) if not quiet \
@@ -178,14 +212,36 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
         monitor = _Monitor(progress)
         integrator = start('airspring_integrator', 'integrator', '-p',
                            f'wait_for_nodes:={",".join(names)}')
+        restarts = {}
+        recorder_lost = False
         try:
             while integrator.poll() is None:
                 monitor.spin(0.1)
-                dead = [p for p in procs if p.poll() is not None and p is not integrator]
-                if dead:
-                    monitor.abort(timeout=2.0)
-                    raise RunError(f'{dead[0].name} exited with code {dead[0].poll()} during '
-                                   f'the test (log: {out / "logs" / (dead[0].name + ".log")})')
+                for i, p in enumerate(procs):
+                    if p is integrator or p.poll() is None:
+                        continue
+                    if p is recorder:
+                        if not recorder_lost:
+                            # Without a record the test must not go on: abort, report it.
+                            recorder_lost = True
+                            print(f'airspring: the recorder exited with code {p.poll()}; '
+                                  'aborting the test, the record is incomplete',
+                                  file=sys.stderr)
+                            if not monitor.abort(timeout=2.0):
+                                integrator.stop()
+                        continue
+                    # A rig-side node crashed: the integrator holds the awaited step (watchdog)
+                    # and re-sends it; start the node again, up to MAX_RESTARTS times.
+                    n = restarts.get(p.name, 0)
+                    if n >= MAX_RESTARTS:
+                        monitor.abort(timeout=2.0)
+                        raise RunError(f'{p.name} exited with code {p.poll()} again after {n} '
+                                       f'restarts (log: {out / "logs" / (p.name + ".log")})')
+                    restarts[p.name] = n + 1
+                    print(f'airspring: {p.name} exited with code {p.poll()}; restarting it '
+                          f'({n + 1}/{MAX_RESTARTS})', file=sys.stderr)
+                    procs[i] = start(p.package, p.name, *node_args.get(p.name, []))
+                    procs.pop()  # start() appended it; it replaces the dead one in place
         except KeyboardInterrupt:
             aborted_by_user = True
             print('airspring: interrupted, aborting the test', file=sys.stderr)
@@ -220,6 +276,9 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
         raise RunError(f'the recorder wrote no bag at {bag_path} (log: {out / "logs"})')
     summary = reportmod.report(bag_path, plot=str(out / 'report.png'))
     summary['exit_code'] = 130 if aborted_by_user else code
+    summary['restarts'] = dict(restarts)
+    if recorder_lost:
+        summary['complete'] = False
     summary['run_dir'] = str(out)
     (out / 'summary.json').write_text(reportmod.to_json(summary, indent=2) + '\n')
     return summary

@@ -46,7 +46,8 @@ class BellowsNode(Node):
         """Keep the first finite value per step; anything else is ignored and counted."""
         if not math.isfinite(value) or step in table:
             self.ignored += 1
-            self.get_logger().warn(f'ignored {name} {value} {unit} for step {step}')
+            if table.get(step) != value:  # a plain repeat of the same value is not news
+                self.get_logger().warn(f'ignored {name} {value} {unit} for step {step}')
             return
         table[step] = value
         self._answer(step)

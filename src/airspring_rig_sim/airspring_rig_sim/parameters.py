@@ -139,4 +139,38 @@ REGULATOR_PARAMETERS = (
     Param('tolerance', 1.0, 'Pa', 'settled band around the set-point', low=1e-9),
     Param('max_settle_time', 10.0, 's', 'report unsettled after this long', low=1e-6),
     Param('max_pressure_gauge', 1.0e6, 'Pa', 'supply limit of the regulator, gauge', low=1.0),
+    Param('start_pressure_gauge', -1.0, 'Pa', 'bellows pressure when the regulator starts, '
+          'gauge; -1 = p0_gauge (a resumed test starts where the bellows was left)',
+          low=-101325.0),
+)
+
+# The hardware bridge (airspring_hw_bridge rig and pressure_controller): where the devices are and
+# how they are talked to. Names with a dot are ordinary ROS parameter names.
+HW_PARAMETERS = (
+    Param('hw.driver', 'modbus', '', 'device driver (airspring_hw_bridge.drivers.DRIVERS)',
+          choices=('modbus',)),
+    Param('hw.host', '127.0.0.1', '', 'address of the devices (a map entry may name its own)'),
+    Param('hw.port', 502, '', 'TCP port of the devices (a map entry may name its own)', low=1,
+          high=65535),
+    Param('hw.map', '', '', 'register map YAML (docs/hardware.md); empty = the packaged '
+          'default map'),
+    Param('hw.timeout', 0.5, 's', 'response timeout of one request', low=1e-3, high=60.0),
+    Param('hw.connect_timeout', 5.0, 's', 'autostart: keep trying to connect this long before '
+          'the node gives up (exit code 1)', low=0.0),
+    Param('hw.poll_period', 0.001, 's', 'polling period while a device finishes a step',
+          low=0.0, high=1.0),
+    Param('hw.heartbeat_period', 0.5, 's', 'status poll period while idle (detects a lost '
+          'device between steps)', low=0.01, high=60.0),
+    Param('hw.settle_timeout', 10.0, 's', 'a device must finish a move or set-point within this',
+          low=1e-3),
+    Param('hw.reconnect_timeout', 5.0, 's', 'give up (abort) when a lost connection has not '
+          'come back within this', low=1e-3),
+    Param('hw.backoff_max', 0.5, 's', 'longest wait between reconnection attempts (exponential '
+          'back-off from 20 ms)', low=1e-3),
+    Param('hw.stroke_tolerance', 5e-4, 'm', 'largest accepted difference between the measured '
+          'and the commanded stroke (following error)', low=0.0),
+    Param('hw.wait_for_pressure', True, '', 'rig: read the force only once the pressure of the '
+          'same step has been measured'),
+    Param('autostart_lifecycle', True, '', 'hardware nodes configure and activate themselves at '
+          'start (no lifecycle manager needed)'),
 )

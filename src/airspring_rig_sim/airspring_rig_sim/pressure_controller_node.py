@@ -27,7 +27,8 @@ class PressureControllerNode(Node):
         self._regulator = FirstOrderRegulator(
             time_constant=cfg['time_constant'], tolerance=cfg['tolerance'],
             max_settle_time=cfg['max_settle_time'],
-            initial_pressure_gauge=cfg['p0_gauge'],
+            initial_pressure_gauge=(cfg['p0_gauge'] if cfg['start_pressure_gauge'] == -1.0
+                                    else cfg['start_pressure_gauge']),
             max_pressure_gauge=cfg['max_pressure_gauge'])
         self._time_scale = cfg['time_scale']
         self._last = None  # (step, PressureMeasurement) of the last answered set-point

@@ -1,0 +1,338 @@
+"""What the two hardware nodes share: lifecycle, the device worker thread, failure reporting.
+
+A hardware node is a lifecycle node (lifecycle_py `talker.py`): configure = build the driver,
+connect and verify the device (FAILURE with the reason when it is absent or not ready); activate =
+take moves again and start serving commands; deactivate = stop serving and hold; cleanup /
+shutdown = release the device. With `autostart_lifecycle` (default true) the node configures and
+activates itself at start, so `airspring run --backend hw` needs no lifecycle manager; configure
+is retried each second for `hw.connect_timeout` (a device switched on after the bridge), then the
+process ends with exit code 1 and the reason in the log.
+
+Device I/O never runs in a callback: one worker thread owns the driver, takes the newest command
+from a one-slot mailbox, polls the device with a short period until it has finished the step,
+reads and checks the measurement and publishes it; while idle it polls the device's status every
+`hw.heartbeat_period`, so a lost device is noticed between steps too. A `DeviceError` (the
+connection did not come back within `hw.reconnect_timeout`, a fault, a NaN or out-of-range
+value) ends the worker: the reason is logged, published as a LimitEvent (limit "device") and as
+TestStatus ABORTED (which stops the integrator), and the node deactivates itself.
+"""
+
+import json
+import math
+import threading
+import time
+from typing import Optional
+
+from airspring_msgs.msg import LimitEvent, TestStatus
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from std_msgs.msg import String
+
+from airspring_hw_bridge.drivers import DeviceError, make_driver
+from airspring_rig_sim import graph
+from airspring_rig_sim.parameters import HW_PARAMETERS
+from airspring_rig_sim.ros_params import declare
+
+DEVICE_TOPIC = '~/device'  # latched JSON: lifecycle state, device, last failure
+
+
+class BridgeNode(LifecycleNode):
+    """Base of the hardware rig and pressure-controller nodes (one device role each)."""
+
+    role = ''        # drivers.ROLES
+    device_name = ''  # for messages: 'test machine', 'pressure regulator'
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.cfg = declare(self, HW_PARAMETERS)
+        self.finished = False
+        self.exit_code = graph.EXIT_OK
+        self.ignored = 0
+        self.driver = None
+        self.description = ''
+        self.failure: Optional[str] = None
+        self._failure_transient = False
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._worker: Optional[threading.Thread] = None
+        self._pending = None   # (step, value) waiting for the worker
+        self._current = None   # step the worker is on
+        self._answered = None  # (step, message) last published
+        self._subs = []
+        self._out = None
+        self._status_pub = self.create_publisher(TestStatus, graph.STATUS, graph.STATUS_QOS)
+        self._limit_pub = self.create_publisher(LimitEvent, graph.LIMIT_EVENT,
+                                                graph.LATCHED_QOS)
+        self._device_pub = self.create_publisher(String, DEVICE_TOPIC, graph.LATCHED_QOS)
+        self._deactivate_requested = False
+        self._autostart = self.cfg['autostart_lifecycle']
+        self._autostart_until = time.monotonic() + self.cfg['hw.connect_timeout']
+        self._autostart_next = 0.0
+        self._announce('unconfigured')
+        self.create_timer(0.05, self._tick)
+
+    # ----- role hooks ------------------------------------------------------------------------
+    def make_output(self):
+        """Create the measurement publisher (on configure)."""
+        raise NotImplementedError
+
+    def make_inputs(self) -> list:
+        """Create the command subscriptions (on activate); returns them."""
+        raise NotImplementedError
+
+    def on_device_active(self) -> None:
+        """Device commands on activation (e.g. release the machine's hold)."""
+
+    def on_device_inactive(self) -> None:
+        """Device commands on deactivation (e.g. hold the machine)."""
+
+    def run_step(self, step: int, value):
+        """Carry out one step on the device (worker thread); returns the message or None."""
+        raise NotImplementedError
+
+    # ----- lifecycle -------------------------------------------------------------------------
+    def _state(self) -> str:
+        return self._state_machine.current_state[1]
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        cfg = self.cfg
+        try:
+            self.driver = make_driver(
+                self.role, cfg['hw.driver'], map=cfg['hw.map'], host=cfg['hw.host'],
+                port=cfg['hw.port'], timeout=cfg['hw.timeout'],
+                reconnect_timeout=cfg['hw.reconnect_timeout'],
+                backoff_max=cfg['hw.backoff_max'],
+                log=lambda text: self.get_logger().warn(text))
+            self.description = self.driver.connect()
+        except (DeviceError, ValueError) as exc:
+            self.failure = f'configure failed: {exc}'
+            self.get_logger().error(self.failure)
+            if self.driver is not None:
+                self.driver.close()
+            self.driver = None
+            self._announce('unconfigured', self.failure)
+            return TransitionCallbackReturn.FAILURE
+        self.failure = None
+        self._out = self.make_output()
+        self.get_logger().info(f'configured: {self.description}')
+        self._announce('inactive')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:
+            self.on_device_active()
+        except DeviceError as exc:
+            self.failure = f'activate failed: {exc}'
+            self.get_logger().error(self.failure)
+            self._announce('inactive', self.failure)
+            return TransitionCallbackReturn.FAILURE
+        self.failure = None
+        self._deactivate_requested = False
+        self._stop.clear()
+        self._worker = threading.Thread(target=self._serve, name=f'{self.get_name()}-device',
+                                        daemon=True)
+        self._worker.start()
+        self._subs = self.make_inputs()
+        self.get_logger().info('active: serving commands')
+        self._announce('active')
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._stop_worker()
+        if self.driver is not None and not self._failure_transient:
+            try:
+                self.on_device_inactive()
+            except DeviceError as exc:
+                self.get_logger().warn(f'deactivate: could not hold the device: {exc}')
+        self.get_logger().info('inactive: holding' + (f' ({self.failure})' if self.failure
+                                                      else ''))
+        self._announce('inactive', self.failure or '')
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release()
+        self._announce('unconfigured', self.failure or '')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release()
+        self._announce('finalized', self.failure or '')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _stop_worker(self) -> None:
+        for sub in self._subs:
+            self.destroy_subscription(sub)
+        self._subs = []
+        self._stop.set()
+        self._wake.set()
+        if self.driver is not None and hasattr(self.driver, 'cancel'):
+            self.driver.cancel(True)
+        if self._worker is not None:
+            self._worker.join(timeout=5.0)
+            self._worker = None
+        if self.driver is not None and hasattr(self.driver, 'cancel'):
+            self.driver.cancel(False)
+        with self._lock:
+            self._pending = None
+            self._current = None
+
+    def _release(self) -> None:
+        self._stop_worker()
+        if self.driver is not None:
+            self.driver.close()
+            self.driver = None
+        if self._out is not None:
+            self.destroy_publisher(self._out)
+            self._out = None
+
+    def destroy_node(self):
+        self._release()
+        return super().destroy_node()
+
+    # ----- commands (executor thread) --------------------------------------------------------
+    def take(self, step: int, value: float, what: str) -> None:
+        """A command for `step`: answer a repeat, ignore a duplicate or stale one, else queue."""
+        with self._lock:
+            answered = self._answered
+            if answered is not None and step == answered[0]:
+                self._out.publish(answered[1])  # a repeat: answer again, never re-apply
+                return
+            busy = {s for s in (self._current, self._pending and self._pending[0])
+                    if s is not None}
+            if step in busy:
+                return  # in progress (a watchdog repeat)
+            last = max(([answered[0]] if answered else []) + list(busy), default=-1)
+            if step < last or not math.isfinite(value):
+                self.ignored += 1
+                self.get_logger().warn(f'ignored {what} {value} for step {step}')
+                return
+            self._pending = (step, value)
+        self._wake.set()
+
+    # ----- worker thread -----------------------------------------------------------------------
+    def _serve(self) -> None:
+        last_beat = time.monotonic()
+        while not self._stop.is_set():
+            self._wake.wait(timeout=self.cfg['hw.heartbeat_period'])
+            self._wake.clear()
+            if self._stop.is_set():
+                break
+            with self._lock:
+                job, self._pending = self._pending, None
+                if job is not None:
+                    self._current = job[0]
+            try:
+                if job is None:
+                    if time.monotonic() - last_beat >= self.cfg['hw.heartbeat_period']:
+                        self._heartbeat()
+                        last_beat = time.monotonic()
+                    continue
+                msg = self.run_step(*job)
+                last_beat = time.monotonic()
+            except DeviceError as exc:
+                self._fail(exc, job[0] if job else None)
+                return
+            with self._lock:
+                self._current = None
+                if msg is not None and not self._stop.is_set():
+                    self._answered = (job[0], msg)
+                    msg.header.stamp = self.get_clock().now().to_msg()
+                    self._out.publish(msg)
+
+    def _heartbeat(self) -> None:
+        status = self.driver.status()
+        if status.fault:
+            raise DeviceError(f'the {self.device_name} reports a fault while idle')
+
+    def wait(self, seconds: float) -> bool:
+        """Sleep in the worker; True if the node is stopping."""
+        return self._stop.wait(seconds) if seconds > 0 else self._stop.is_set()
+
+    def poll_done(self, step: int):
+        """Poll the device status until it has finished `step`; the status, or None if
+        stopping. DeviceError on a fault, a hold, or no answer within hw.settle_timeout."""
+        deadline = time.monotonic() + self.cfg['hw.settle_timeout']
+        while True:
+            status = self.driver.status()
+            if status.fault:
+                raise DeviceError(f'the {self.device_name} reports a fault at step {step}')
+            if status.step == step:
+                return status
+            if status.step > step:
+                raise DeviceError(f'the {self.device_name} echoes step {status.step} while '
+                                  f'step {step} was commanded')
+            if status.held:
+                raise DeviceError(f'the {self.device_name} is held and refuses step {step}')
+            if time.monotonic() > deadline:
+                raise DeviceError(f'the {self.device_name} did not finish step {step} within '
+                                  f'hw.settle_timeout = {self.cfg["hw.settle_timeout"]:g} s '
+                                  f'(echoes step {status.step})')
+            if self.wait(self.cfg['hw.poll_period']):
+                return None
+
+    def _fail(self, exc: DeviceError, step: Optional[int]) -> None:
+        """Report a device failure and ask the executor to deactivate the node."""
+        if self._stop.is_set():
+            return  # cancelled by a transition, not a failure
+        reason = f'{self.get_name()}: {exc}'
+        self.failure = reason
+        self._failure_transient = exc.transient
+        self.get_logger().error(f'device failure, leaving active: {reason}')
+        answered = self._answered
+        event = LimitEvent(step=step if step is not None else (answered[0] + 1 if answered
+                                                               else 0),
+                           limit='device', value=math.nan, threshold=math.nan,
+                           action=LimitEvent.ACTION_ABORT, reason=reason)
+        event.header.stamp = self.get_clock().now().to_msg()
+        self._limit_pub.publish(event)
+        status = TestStatus(state=TestStatus.STATE_ABORTED, reason=reason,
+                            ignored_messages=self.ignored)
+        if answered is not None:
+            status.step = answered[0]
+        status.header.stamp = self.get_clock().now().to_msg()
+        self._status_pub.publish(status)
+        self._announce('failed', reason)
+        self._deactivate_requested = True
+
+    def _tick(self) -> None:
+        if self._deactivate_requested and self._state() == 'active':
+            self._deactivate_requested = False
+            self.trigger_deactivate()
+        if self._autostart and time.monotonic() >= self._autostart_next:
+            self._autostart_step()
+
+    def _autostart_step(self) -> None:
+        """Configure and activate; retry configure each second for hw.connect_timeout (a
+        device switched on after the bridge), then give up: exit code 1."""
+        state = self._state()
+        if state == 'unconfigured':
+            if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                if time.monotonic() < self._autostart_until:
+                    self._autostart_next = time.monotonic() + 1.0
+                    return
+                self._give_up('configure')
+                return
+            state = self._state()
+        if state == 'inactive':
+            if self.trigger_activate() != TransitionCallbackReturn.SUCCESS:
+                self._give_up('activate')
+                return
+        self._autostart = False
+
+    def _give_up(self, step: str) -> None:
+        self._autostart = False
+        self.get_logger().error(f'autostart: {step} failed for '
+                                f'{self.cfg["hw.connect_timeout"]:g} s, giving up: '
+                                f'{self.failure}')
+        self.exit_code = graph.EXIT_ABORTED
+        self.finished = True
+
+    def _announce(self, state: str, reason: str = '') -> None:
+        info = {'state': state, 'role': self.role, 'device': self.description,
+                'reason': reason,
+                'reconnects': getattr(self.driver, 'reconnects', 0) if self.driver else 0}
+        self._device_pub.publish(String(data=json.dumps(info)))

@@ -1,0 +1,422 @@
+"""Bad input never crashes and is never applied: message handlers, parameters, the CLI.
+
+Property-based (hypothesis) for the loop's message handlers and for every parameter of
+config.PARAMETERS; the `airspring` executable for bad command lines (one line on stderr, exit 2).
+"""
+
+import math
+import subprocess
+
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from airspring_integrator import config, loop
+from airspring_integrator.experiment import spring_from
+
+SETTINGS = settings(max_examples=100, deadline=None,
+                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+PARAMS = config.test_parameters('paper-step-10kN', extra={'duration': 0.05})
+SPRING = spring_from(PARAMS)
+
+NON_FINITE = st.sampled_from([math.nan, math.inf, -math.inf])
+ANY_FLOAT = st.floats(allow_nan=True, allow_infinity=True)
+STEPS = st.integers(min_value=-2**63, max_value=2**63 - 1)
+
+
+# --- the loop's message handlers ---------------------------------------------------------------
+
+def answer(lp, cmd, reaction=True, pressure=True):
+    """The rig's correct answers to `cmd` (noise-free spring model)."""
+    out = None
+    if reaction:
+        out = lp.on_reaction(cmd.step, cmd.stroke, float(SPRING.force(cmd.stroke)))
+    if pressure:
+        out = lp.on_pressure(cmd.step, cmd.pressure_gauge, True)
+    return out
+
+
+def loop_at(step: int, half: str = ''):
+    """A running loop awaiting `step`; `half` = 'reaction' or 'pressure': that half answered."""
+    lp = loop.PseudoDynamicLoop(PARAMS)
+    cmd = lp.start()
+    for _ in range(step):
+        cmd = answer(lp, cmd)
+    assert cmd.step == step and lp.state == loop.RUNNING
+    if half:
+        answer(lp, cmd, reaction=half == 'reaction', pressure=half == 'pressure')
+    return lp, cmd
+
+
+def snapshot(lp) -> tuple:
+    stepper = None if lp.stepper is None else repr(vars(lp.stepper.state))
+    return (lp.state, lp.reason, repr(lp.command), repr(lp.last), repr(lp._awaited),
+            lp.reference_force, lp.unsettled, repr(lp.trip), stepper)
+
+
+def deliver(lp, kind, step, a, b):
+    if kind == 'reaction':
+        return lp.on_reaction(step, a, b)
+    return lp.on_pressure(step, a, bool(b))
+
+
+def assert_ignored(lp, kind, step, a, b):
+    before, ignored = snapshot(lp), lp.ignored
+    assert deliver(lp, kind, step, a, b) is None
+    assert lp.ignored == ignored + 1
+    assert snapshot(lp) == before
+
+
+@SETTINGS
+@given(at=st.integers(0, 49), half=st.sampled_from(['', 'reaction', 'pressure']),
+       kind=st.sampled_from(['reaction', 'pressure']), a=ANY_FLOAT, b=ANY_FLOAT,
+       bad=NON_FINITE, which=st.integers(0, 1))
+def test_non_finite_measurement_of_the_awaited_step_is_ignored_and_counted(at, half, kind, a, b,
+                                                                           bad, which):
+    lp, cmd = loop_at(at, half)
+    if kind == 'pressure' or which == 0:
+        a = bad
+    else:
+        b = bad
+    assert_ignored(lp, kind, cmd.step, a, b)
+
+
+@SETTINGS
+@given(at=st.integers(0, 49), half=st.sampled_from(['', 'reaction', 'pressure']),
+       kind=st.sampled_from(['reaction', 'pressure']), step=STEPS,
+       a=st.floats(-1e300, 1e300), b=st.floats(-1e300, 1e300))
+def test_measurement_of_any_other_step_is_ignored_and_counted(at, half, kind, step, a, b):
+    lp, cmd = loop_at(at, half)
+    if step == cmd.step:
+        step = cmd.step + 1
+    assert_ignored(lp, kind, step, a, b)  # stale (earlier), future, negative, huge
+
+
+@SETTINGS
+@given(at=st.integers(0, 49), kind=st.sampled_from(['reaction', 'pressure']),
+       a=ANY_FLOAT, b=ANY_FLOAT)
+def test_duplicate_of_an_answered_half_is_ignored_and_counted(at, kind, a, b):
+    lp, cmd = loop_at(at, half=kind)
+    assert_ignored(lp, kind, cmd.step, a, b)
+
+
+@SETTINGS
+@given(at=st.integers(0, 49), kind=st.sampled_from(['reaction', 'pressure']),
+       a=st.floats(-1e6, 1e6), b=st.floats(-1e6, 1e6))
+def test_duplicate_of_a_committed_step_is_ignored_and_counted(at, kind, a, b):
+    lp, cmd = loop_at(at + 1)
+    assert_ignored(lp, kind, at, a, b)  # the step just committed, answered again
+
+
+@SETTINGS
+@given(state=st.sampled_from(['idle', 'paused', 'aborted', 'done']),
+       kind=st.sampled_from(['reaction', 'pressure']), step=st.integers(-5, 60),
+       a=ANY_FLOAT, b=ANY_FLOAT)
+def test_measurements_outside_a_running_test_are_ignored_and_counted(state, kind, step, a, b):
+    if state == 'idle':
+        lp = loop.PseudoDynamicLoop(PARAMS)
+    elif state == 'paused':
+        lp = loop.PseudoDynamicLoop({**PARAMS, 'pause_at_step': 3})
+        cmd = lp.start()
+        for _ in range(4):
+            cmd = answer(lp, cmd)
+        assert lp.state == loop.PAUSED and cmd is None
+    elif state == 'aborted':
+        lp, _ = loop_at(5)
+        lp.abort('operator')
+    else:
+        lp, cmd = loop_at(50)
+        assert answer(lp, cmd) is None
+        assert lp.state == loop.DONE
+    assert_ignored(lp, kind, step, a, b)
+
+
+@SETTINGS
+@given(at=st.integers(1, 49),
+       force=st.floats(PARAMS['max_force'], 1e300, exclude_min=True).flatmap(
+           lambda f: st.sampled_from([f, -f])))
+def test_huge_force_stops_the_loop_with_a_reason_and_no_next_command(at, force):
+    lp, cmd = loop_at(at)
+    assert lp.on_reaction(cmd.step, cmd.stroke, force) is None
+    assert lp.on_pressure(cmd.step, cmd.pressure_gauge, True) is None
+    assert lp.state == loop.ABORTED
+    assert lp.trip.limit == 'max_force' and 'max_force exceeded' in lp.reason
+    assert lp.command.step == cmd.step  # nothing new was commanded
+    assert_ignored(lp, 'reaction', cmd.step + 1, 0.0, 0.0)
+
+
+@SETTINGS
+@given(at=st.integers(0, 49), stroke=st.floats(-1e3, 1e3), pressure=st.floats(-1e7, 1e7))
+def test_any_finite_measured_stroke_and_pressure_is_recorded_not_integrated(at, stroke,
+                                                                            pressure):
+    # The integrator integrates the commanded stroke and the measured force; a negative, zero
+    # or huge LVDT reading or pressure is recorded as measured and never moves the trajectory.
+    lp, cmd = loop_at(at)
+    ref, ref_cmd = loop_at(at)
+    lp.on_reaction(cmd.step, stroke, float(SPRING.force(cmd.stroke)))
+    nxt = lp.on_pressure(cmd.step, pressure, True)
+    ref_next = answer(ref, ref_cmd)
+    assert lp.last.measured_stroke == stroke and lp.last.pressure == pressure
+    assert repr(nxt) == repr(ref_next)
+
+
+# --- every parameter ---------------------------------------------------------------------------
+
+ALL = sorted(config.PARAMETERS)
+
+
+def kind_of(p):
+    if isinstance(p.default, bool):
+        return 'bool'
+    if isinstance(p.default, int):
+        return 'int'
+    if isinstance(p.default, float):
+        return 'float'
+    return 'choice' if p.choices is not None else 'str'
+
+
+def numeric(kind):
+    return [n for n in ALL if kind_of(config.PARAMETERS[n]) == kind]
+
+
+def valid_values(p):
+    k = kind_of(p)
+    if k == 'bool':
+        return st.booleans()
+    if k == 'choice':
+        return st.sampled_from(list(p.choices))
+    if k == 'str':
+        return st.text(max_size=20)
+    low = p.low if p.low is not None else -1e12
+    high = p.high if p.high is not None else 1e12
+    if k == 'int':
+        return st.integers(int(math.ceil(low)), int(math.floor(high)))
+    return st.floats(low, high, allow_nan=False, allow_infinity=False)
+
+
+def to_text(p, value) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def raises_naming(p, fn, *args):
+    with pytest.raises(ValueError) as info:
+        fn(*args)
+    assert p.name in str(info.value), str(info.value)
+    assert '\n' not in str(info.value)
+    return str(info.value)
+
+
+@SETTINGS
+@given(data=st.data(), name=st.sampled_from(ALL))
+def test_valid_values_round_trip_through_check_parse_and_set(data, name):
+    p = config.PARAMETERS[name]
+    value = data.draw(valid_values(p).filter(lambda v: '=' not in str(v) or kind_of(p) != 'str'))
+    assert p.check(value) == value
+    text = to_text(p, value)
+    if kind_of(p) == 'str':
+        assert p.parse(text) == text
+        return  # --set strips surrounding blanks of free text
+    assert p.parse(text) == value
+    assert config.parse_sets([f'{name}={text}']) == {name: value}
+
+
+@pytest.mark.parametrize('name', numeric('float') + numeric('int'))
+def test_non_finite_numbers_are_refused_naming_the_parameter(name):
+    p = config.PARAMETERS[name]
+    for bad in (math.nan, math.inf, -math.inf):
+        raises_naming(p, p.check, bad)
+    for text in ('nan', 'inf', '-inf', 'NaN', 'Infinity'):
+        msg = raises_naming(p, p.parse, text)
+        msg2 = raises_naming(p, config.parse_sets, [f'{name}={text}'])
+        assert msg2 == msg
+
+
+@SETTINGS
+@given(data=st.data(), name=st.sampled_from([n for n in numeric('float') + numeric('int')
+                                             if config.PARAMETERS[n].low is not None
+                                             or config.PARAMETERS[n].high is not None]))
+def test_out_of_range_numbers_are_refused_naming_the_parameter(data, name):
+    p = config.PARAMETERS[name]
+    sides = [s for s, bound in (('low', p.low), ('high', p.high)) if bound is not None]
+    side = data.draw(st.sampled_from(sides))
+    if side == 'low':
+        value = data.draw(st.floats(-1e300, p.low, exclude_max=True))
+        if kind_of(p) == 'int':
+            value = int(math.floor(value)) if math.floor(value) < p.low else int(p.low) - 1
+    else:
+        value = data.draw(st.floats(p.high, 1e300, exclude_min=True))
+        if kind_of(p) == 'int':
+            value = int(math.ceil(value)) if math.ceil(value) > p.high else int(p.high) + 1
+    msg = raises_naming(p, p.check, value)
+    assert ('>=' if side == 'low' else '<=') in msg
+    raises_naming(p, p.parse, to_text(p, value))
+    raises_naming(p, config.parse_sets, [f'{name}={to_text(p, value)}'])
+
+
+WRONG_TYPES = st.one_of(st.none(), st.lists(st.integers(), max_size=2),
+                        st.dictionaries(st.text(max_size=3), st.integers(), max_size=2),
+                        st.text(max_size=10), st.binary(max_size=4))
+
+
+@SETTINGS
+@given(name=st.sampled_from([n for n in ALL if kind_of(config.PARAMETERS[n]) != 'str']),
+       value=WRONG_TYPES)
+def test_wrong_types_are_refused_naming_the_parameter(name, value):
+    p = config.PARAMETERS[name]
+    if kind_of(p) == 'choice' and value in p.choices:
+        return
+    raises_naming(p, p.check, value)
+    if kind_of(p) in ('int', 'float'):
+        raises_naming(p, p.check, True)  # a bool is not a number
+
+
+@pytest.mark.xfail(strict=True, reason='Param.check turns any value of a free-text parameter '
+                   'into text (None -> "None", [1] -> "[1]"): a wrong type in a case file is '
+                   'not refused (parameters.py; not in this change)')
+@pytest.mark.parametrize('name', [n for n in ALL if kind_of(config.PARAMETERS[n]) == 'str'])
+def test_wrong_types_for_free_text_parameters_are_refused(name):
+    p = config.PARAMETERS[name]
+    for bad in (None, 3, 2.5, [1], {'a': 1}):
+        raises_naming(p, p.check, bad)
+
+
+@SETTINGS
+@given(name=st.sampled_from([n for n in ALL if kind_of(config.PARAMETERS[n]) != 'str']),
+       text=st.text(max_size=12))
+def test_unparsable_text_is_refused_naming_the_parameter(name, text):
+    p = config.PARAMETERS[name]
+    try:
+        value = p.parse(text)
+    except ValueError as exc:
+        assert name in str(exc) and '\n' not in str(exc)
+        return
+    assert p.check(value) == value  # whatever parses is a valid value
+
+
+@pytest.mark.parametrize('name', [n for n in ALL if kind_of(config.PARAMETERS[n]) != 'str'])
+def test_empty_and_blank_strings_are_refused_naming_the_parameter(name):
+    p = config.PARAMETERS[name]
+    for text in ('', ' ', '\t'):
+        raises_naming(p, p.parse, text)
+        raises_naming(p, config.parse_sets, [f'{name}={text}'])
+
+
+@SETTINGS
+@given(item=st.text(max_size=20).filter(lambda s: '=' not in s or not s.split('=', 1)[0].strip()))
+def test_malformed_set_items_are_refused(item):
+    with pytest.raises(ValueError, match='--set expects KEY=VALUE'):
+        config.parse_sets([item])
+
+
+@SETTINGS
+@given(key=st.text(min_size=1, max_size=20).filter(
+    lambda s: s.strip() and '=' not in s and s.strip() not in config.PARAMETERS))
+def test_unknown_parameters_are_refused_by_name(key):
+    with pytest.raises(ValueError, match='unknown parameter') as info:
+        config.parse_sets([f'{key}=1'])
+    assert repr(key.strip()) in str(info.value)
+
+
+# --- the command line --------------------------------------------------------------------------
+
+def airspring(*args, cwd):
+    from airspring_integrator.processes import executable
+
+    return subprocess.run([str(executable('airspring_integrator', 'airspring')), *args],
+                          capture_output=True, text=True, timeout=120, cwd=cwd)
+
+
+def good_bag(path):
+    """A small real bag (two topics, parameters in custom_data) written with bag.BagWriter."""
+    import json
+
+    from airspring_msgs.msg import DisplacementCommand, ReactionMeasurement
+    from rclpy.serialization import serialize_message
+
+    from airspring_integrator.bag import KEY_TEST_PARAMETERS, BagWriter
+    from airspring_rig_sim import graph
+
+    with BagWriter(path) as w:
+        w.set_custom_data(KEY_TEST_PARAMETERS, json.dumps(PARAMS))
+        for n in range(3):
+            w.write('/' + graph.DISPLACEMENT_COMMAND, 'airspring_msgs/msg/DisplacementCommand',
+                    graph.STEP_QOS, n, serialize_message(DisplacementCommand(step=n)))
+            w.write('/' + graph.REACTION, 'airspring_msgs/msg/ReactionMeasurement',
+                    graph.STEP_QOS, n, serialize_message(ReactionMeasurement(step=n)))
+    return path
+
+
+def corrupt_bags(tmp):
+    """Bags broken in the ways a lab sees: (label, path)."""
+    out = []
+    d = tmp / 'garbage-db'
+    d.mkdir()
+    (d / 'metadata.yaml').write_text('rosbag2_bagfile_information: [\n')
+    (d / 'garbage-db_0.db3').write_bytes(b'not a database' * 100)
+    out.append(('garbage metadata and database', d))
+    bag = good_bag(tmp / 'truncated')
+    db = next(bag.glob('*.db3'))
+    db.write_bytes(db.read_bytes()[:1000])
+    out.append(('truncated database', bag))
+    bag = good_bag(tmp / 'bad-metadata')
+    (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information:\n  version: [1, 2\n')
+    out.append(('unparsable metadata.yaml', bag))
+    bag = good_bag(tmp / 'wrong-metadata')
+    (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {version: 9}\n')
+    out.append(('metadata.yaml without fields', bag))
+    bag = good_bag(tmp / 'empty-db')
+    next(bag.glob('*.db3')).write_bytes(b'')
+    out.append(('empty database', bag))
+    d = tmp / 'empty-dir'
+    d.mkdir()
+    out.append(('empty directory', d))
+    f = tmp / 'a-file'
+    f.write_text('hello')
+    out.append(('a plain file', f))
+    return out
+
+
+def assert_one_line_exit_2(out, *expect):
+    lines = out.stderr.strip().splitlines()
+    assert out.returncode == 2, out.stderr
+    assert len(lines) == 1, out.stderr
+    assert 'Traceback' not in out.stderr
+    assert lines[0].startswith('airspring: error: '), lines[0]
+    for text in expect:
+        assert text in lines[0], lines[0]
+
+
+@pytest.mark.parametrize('args, expect', [
+    (('simulate', '--case', 'no-such-case'), ('unknown case',)),
+    (('curve', '--case', 'missing.yaml'), ('does not exist',)),
+    (('simulate', '--case', 'paper-step-10kN', '--set', 'mass'), ('KEY=VALUE',)),
+    (('simulate', '--case', 'paper-step-10kN', '--set', '=5'), ('KEY=VALUE',)),
+    (('simulate', '--case', 'paper-step-10kN', '--set', 'mass=heavy'), ('mass',)),
+    (('simulate', '--case', 'paper-step-10kN', '--set', 'mass='), ('mass',)),
+    (('simulate', '--case', 'paper-step-10kN', '--set', 'mass=nan'), ('mass', 'finite')),
+    (('simulate', '--case', 'paper-step-10kN', '--set', 'dt=-1'), ('dt',)),
+    (('simulate', '--case', 'paper-step-10kN', '--set', 'load=hammer'), ('load',)),
+    (('simulate', '--case', 'paper-step-10kN', '--set', 'no_such=1'), ('unknown parameter',)),
+    (('run', '--case', 'paper-step-10kN', '--set', 'no_such=1'), ('unknown parameter',)),
+    (('report', 'no-such-bag'), ('no-such-bag',)),
+    (('run', '--case', 'paper-step-10kN', '--backend', 'replay', '--bag', 'no-such-bag'),
+     ('no-such-bag',)),
+    (('run', '--case', 'paper-step-10kN', '--backend', 'replay'), ('--bag',)),
+    (('run', '--case', 'paper-step-10kN', '--backend', 'nope'), ('backend',)),
+])
+def test_bad_command_lines_are_one_line_and_exit_2(tmp_path, args, expect):
+    assert_one_line_exit_2(airspring(*args, cwd=tmp_path), *expect)
+
+
+def test_corrupt_bags_are_one_line_and_exit_2_for_report_and_replay(tmp_path):
+    assert airspring('report', str(good_bag(tmp_path / 'good')), cwd=tmp_path).returncode == 0
+    for label, bag in corrupt_bags(tmp_path):
+        for args in (('report', str(bag)),
+                     ('run', '--case', 'paper-step-10kN', '--backend', 'replay', '--bag',
+                      str(bag))):
+            out = airspring(*args, cwd=tmp_path)
+            try:
+                assert_one_line_exit_2(out)
+            except AssertionError as exc:
+                raise AssertionError(f'{label}: {" ".join(args[:1])}: {exc}') from None

@@ -1,0 +1,383 @@
+"""The hardware backend end to end: the bridge nodes against the Modbus device simulator.
+
+Every test starts `airspring device-sim` as a process on a free loopback port (real TCP, the
+pymodbus server) and runs the graph through the airspring_hw_bridge lifecycle nodes; what reached
+the devices is read from the simulator's command log.
+"""
+
+import json
+import math
+import os
+import pathlib
+import signal
+import socket
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from airspring_msgs.msg import TestStatus
+from lifecycle_msgs.msg import State, Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from airspring_integrator import config
+from airspring_integrator.bag import bag_series, read_bag
+from airspring_integrator.processes import NodeProcess, executable
+from airspring_rig_sim import graph as topics
+from rostest import ros_node, spin_until
+
+CASE = 'paper-step-10kN'
+STEPS = 200
+
+
+def airspring(*args, cwd, timeout=180):
+    return subprocess.run([str(executable('airspring_integrator', 'airspring')), *args],
+                          capture_output=True, text=True, timeout=timeout, cwd=cwd)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+class DeviceSim:
+    """`airspring device-sim` as a process; its command log as a list of events."""
+
+    def __init__(self, tmp: pathlib.Path, *faults: str, port: int = 0):
+        self.log = tmp / f'device-{time.monotonic_ns()}.jsonl'
+        self.out = tmp / 'device-sim.out'
+        cmd = [str(executable('airspring_integrator', 'airspring')), 'device-sim', '--case',
+               CASE, '--port', str(port), '--log', str(self.log)]
+        for f in faults:
+            cmd += ['--fault', f]
+        self._out = open(self.out, 'w')
+        self.proc = subprocess.Popen(cmd, stdout=self._out, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
+        deadline = time.monotonic() + 30.0
+        self.port = None
+        while time.monotonic() < deadline and self.proc.poll() is None:
+            text = self.out.read_text()
+            if 'listening on' in text:
+                self.port = int(text.split('listening on ')[1].split()[0].rsplit(':', 1)[1])
+                break
+            time.sleep(0.05)
+        if self.port is None:
+            self.stop()
+            raise RuntimeError(f'device-sim did not start: {self.out.read_text()}')
+
+    def events(self, *kinds: str) -> list:
+        if not self.log.exists():
+            return []
+        with open(self.log) as f:
+            ev = [json.loads(line) for line in f if line.strip()]
+        return [e for e in ev if not kinds or e['event'] in kinds]
+
+    def moves(self) -> list:
+        return [e for e in self.events('move')]
+
+    def setpoints(self) -> list:
+        return [e for e in self.events('setpoint')]
+
+    def stop(self) -> None:
+        for sig in (signal.SIGINT, signal.SIGKILL):
+            if self.proc.poll() is not None:
+                break
+            try:
+                os.killpg(self.proc.pid, sig)
+                self.proc.wait(5)
+            except (ProcessLookupError, subprocess.TimeoutExpired):
+                continue
+        self._out.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()
+
+
+def hw_run(cwd, sim: DeviceSim, *sets: str):
+    args = ['run', '--case', CASE, '--backend', 'hw', '--json', '--set', f'hw.port={sim.port}']
+    for s in sets:
+        args += ['--set', s]
+    out = airspring(*args, cwd=cwd)
+    try:
+        summ = json.loads(out.stdout)
+    except json.JSONDecodeError:
+        summ = None
+    return out, summ
+
+
+def assert_each_step_applied_once(sim: DeviceSim, last_step: int) -> None:
+    moves = [e['step'] for e in sim.moves()]
+    assert moves == list(range(last_step + 1))
+    setpoints = [e['step'] for e in sim.setpoints()]
+    assert setpoints == list(range(last_step + 1))
+
+
+@pytest.fixture(scope='module')
+def runs(tmp_path_factory):
+    """The case on the sim backend and through the bridge on the device simulator."""
+    cwd = tmp_path_factory.mktemp('hw')
+    out = airspring('run', '--case', CASE, '--json', cwd=cwd)
+    assert out.returncode == 0, out.stderr
+    sim_summary = json.loads(out.stdout)
+    with DeviceSim(cwd) as dev:
+        out, hw = hw_run(cwd, dev)
+        assert out.returncode == 0, out.stderr
+        moves = dev.moves()
+    return cwd, sim_summary, hw, moves
+
+
+def test_hw_backend_agrees_with_sim_within_one_percent(runs):
+    _, sim, hw, moves = runs
+    for key in ('peak_displacement', 'period', 'time_of_peak', 'peak_force'):
+        assert hw[key] == pytest.approx(sim[key], rel=1e-2), key
+        # float32 registers: ~6e-8 relative quantization, nothing else differs.
+        assert hw[key] == pytest.approx(sim[key], rel=1e-6), key
+    assert hw['steps'] == sim['steps'] == STEPS
+    assert hw['final_state'] == 'DONE' and hw['complete'] is True
+    assert hw['ignored_messages'] == 0
+    assert [m['step'] for m in moves] == list(range(STEPS + 1))
+
+
+def test_hw_bag_holds_every_step_and_commands_match_the_device_log(runs):
+    cwd, _, hw, moves = runs
+    s = bag_series(cwd / hw['bag'])
+    np.testing.assert_array_equal(s.step, np.arange(STEPS + 1))
+    np.testing.assert_allclose([m['stroke'] for m in moves], s.stroke_command, rtol=0,
+                               atol=1e-8)
+
+
+LIMITS = [  # limit, --set, trip step, is the tripping step's command sent?
+    ('max_stroke', 'max_stroke=0.02', 16, False),
+    ('max_stroke_increment', 'max_stroke_increment=0.0015', 9, False),
+    ('max_force', 'max_force=40000', 22, True),
+    ('max_pressure', 'max_pressure=300000', 26, False),
+]
+
+
+@pytest.mark.parametrize('limit,setting,trip,sent', LIMITS, ids=[x[0] for x in LIMITS])
+def test_limit_stops_the_test_before_the_device_gets_the_command(tmp_path, limit, setting,
+                                                                 trip, sent):
+    threshold = float(setting.split('=')[1])
+    with DeviceSim(tmp_path) as dev:
+        out, summ = hw_run(tmp_path, dev, setting)
+        moves, setpoints = dev.moves(), dev.setpoints()
+    assert out.returncode == 1, out.stderr
+    assert summ['final_state'] == 'ABORTED'
+    last = trip if sent else trip - 1
+    # The offending command never reached the device.
+    assert [m['step'] for m in moves] == list(range(last + 1))
+    assert [p['step'] for p in setpoints] == list(range(last + 1))
+    if limit == 'max_stroke':
+        assert max(abs(m['stroke']) for m in moves) <= threshold
+    if limit == 'max_stroke_increment':
+        assert max(np.abs(np.diff([m['stroke'] for m in moves]))) <= threshold
+    if limit == 'max_pressure':
+        assert max(p['pressure_gauge'] for p in setpoints) <= threshold
+    record = read_bag(tmp_path / summ['bag'])
+    events = [m for _, m in record.topic(topics.LIMIT_EVENT) if m.limit == limit]
+    assert events and events[0].step == trip and limit in events[0].reason
+    status = [m for _, m in record.topic(topics.STATUS)]
+    assert status[-1].state == TestStatus.STATE_ABORTED and limit in status[-1].reason
+    s = bag_series(tmp_path / summ['bag'])
+    np.testing.assert_array_equal(s.step, np.arange(last + 1))
+
+
+def test_dropped_connection_reconnects_and_no_step_is_applied_twice(runs, tmp_path):
+    _, _, clean, _ = runs
+    with DeviceSim(tmp_path, 'drop:at_step=50,down=1.5') as dev:
+        out, summ = hw_run(tmp_path, dev, 'hw.reconnect_timeout=10')
+        events = dev.events()
+    assert out.returncode == 0, out.stderr
+    assert summ['final_state'] == 'DONE' and summ['steps'] == STEPS
+    kinds = [e['event'] for e in events]
+    assert 'drop' in kinds and 'relisten' in kinds
+    # Step 50 was applied, its reply lost; the bridge re-sent it after reconnecting, and the
+    # device recognised the repeat: every step applied exactly once.
+    assert_each_step_applied_once(dev, STEPS)
+    assert any(e['event'] == 'repeat' and e['step'] == 50 for e in events)
+    for key in ('peak_displacement', 'period'):
+        assert summ[key] == clean[key], key
+
+
+def test_connection_lost_past_the_timeout_aborts_cleanly(tmp_path):
+    with DeviceSim(tmp_path, 'drop:at_step=50,down=60') as dev:
+        t0 = time.monotonic()
+        out, summ = hw_run(tmp_path, dev, 'hw.reconnect_timeout=1.5')
+        took = time.monotonic() - t0
+        moves = dev.moves()
+    assert out.returncode == 1, out.stderr
+    assert summ['final_state'] == 'ABORTED'
+    assert took < 60
+    assert [m['step'] for m in moves] == list(range(51))
+    record = read_bag(tmp_path / summ['bag'])
+    device = [m for _, m in record.topic(topics.LIMIT_EVENT) if m.limit == 'device']
+    assert device and 'lost the' in device[0].reason and '1.5 s' in device[0].reason
+    status = [m for _, m in record.topic(topics.STATUS)]
+    assert status[-1].state == TestStatus.STATE_ABORTED and 'lost the' in status[-1].reason
+    s = bag_series(tmp_path / summ['bag'])
+    np.testing.assert_array_equal(s.step, np.arange(s.step.size))
+    assert 49 <= s.step[-1] <= 50
+
+
+@pytest.mark.parametrize('fault,register,text', [
+    ('nan:register=force,at_step=20', 'force', 'is not finite'),
+    ('value:register=pressure,value=5e6,at_step=30', 'pressure', 'out of the device range'),
+], ids=['nan-force', 'out-of-range-pressure'])
+def test_bad_register_values_are_rejected_never_published(tmp_path, fault, register, text):
+    with DeviceSim(tmp_path, fault) as dev:
+        out, summ = hw_run(tmp_path, dev)
+    assert out.returncode == 1, out.stderr
+    assert summ['final_state'] == 'ABORTED'
+    record = read_bag(tmp_path / summ['bag'])
+    step = 20 if register == 'force' else 30
+    topic = topics.REACTION if register == 'force' else topics.PRESSURE
+    published = [m for _, m in record.topic(topic)]
+    assert max(m.step for m in published) < step
+    values = [m.force if register == 'force' else m.pressure_gauge for m in published]
+    assert all(math.isfinite(v) and abs(v) < 1e6 for v in values)
+    device = [m for _, m in record.topic(topics.LIMIT_EVENT) if m.limit == 'device']
+    assert device and f'register {register}' in device[0].reason and text in device[0].reason
+    assert ('N' if register == 'force' else 'Pa') in device[0].reason
+    status = [m for _, m in record.topic(topics.STATUS)]
+    assert status[-1].state == TestStatus.STATE_ABORTED
+
+
+def start_nodes(tmp, sets, names=('rig', 'pressure_controller'), integrator=True):
+    params = config.test_parameters(CASE, extra=sets)
+    case_file = tmp / 'case.yaml'
+    config.write_case(params, case_file)
+    procs = {}
+    for name in names:
+        procs[name] = NodeProcess('airspring_hw_bridge', name, ros_args=[
+            '--params-file', str(case_file)], log=open(tmp / f'{name}.log', 'w'))
+    if integrator:
+        procs['integrator'] = NodeProcess('airspring_integrator', 'integrator', ros_args=[
+            '--params-file', str(case_file), '-p',
+            'wait_for_nodes:=rig,pressure_controller,probe'],
+            log=open(tmp / 'integrator.log', 'w'))
+    return procs
+
+
+def test_limit_with_hold_policy_holds_and_the_device_keeps_its_position(tmp_path):
+    with DeviceSim(tmp_path) as dev:
+        procs = start_nodes(tmp_path, {'hw.port': dev.port, 'max_stroke': 0.02,
+                                       'max_stroke_policy': 'hold'})
+        try:
+            with ros_node('probe') as (node, executor):
+                status = []
+                node.create_subscription(TestStatus, topics.STATUS, status.append,
+                                         topics.STATUS_QOS)
+                assert spin_until(executor, lambda: any(
+                    m.state == TestStatus.STATE_HOLDING for m in status), 60.0)
+                held = [m for m in status if m.state == TestStatus.STATE_HOLDING][-1]
+                assert held.step == 15 and 'max_stroke' in held.reason
+                spin_until(executor, lambda: False, 1.0)  # nothing moves while holding
+                assert [m['step'] for m in dev.moves()] == list(range(16))
+                client = node.create_client(Trigger, 'abort_test')
+                assert client.wait_for_service(timeout_sec=10.0)
+                future = client.call_async(Trigger.Request())
+                assert spin_until(executor, future.done, 10.0)
+            assert procs['integrator'].wait(timeout=30) == 1
+        finally:
+            for p in procs.values():
+                p.stop()
+    assert dev.moves()[-1]['step'] == 15
+
+
+def lifecycle(node, executor, name):
+    change = node.create_client(ChangeState, f'{name}/change_state')
+    get = node.create_client(GetState, f'{name}/get_state')
+    assert change.wait_for_service(timeout_sec=20.0) and get.wait_for_service(timeout_sec=5.0)
+
+    def call(client, request):
+        future = client.call_async(request)
+        assert spin_until(executor, future.done, 20.0)
+        return future.result()
+
+    def transition(tid):
+        return call(change, ChangeState.Request(transition=Transition(id=tid))).success
+
+    def state():
+        return call(get, GetState.Request()).current_state.id
+    return transition, state
+
+
+def test_lifecycle_configure_without_device_fails_then_activate_deactivate_cleanup(tmp_path):
+    port = free_port()
+    procs = start_nodes(tmp_path, {'hw.port': port, 'autostart_lifecycle': False},
+                        names=('rig',), integrator=False)
+    try:
+        with ros_node('probe') as (node, executor):
+            info = []
+            node.create_subscription(String, 'rig/device', lambda m: info.append(
+                json.loads(m.data)), topics.LATCHED_QOS)
+            transition, state = lifecycle(node, executor, 'rig')
+            assert state() == State.PRIMARY_STATE_UNCONFIGURED
+            # No device on the port: configure fails, and says why.
+            assert not transition(Transition.TRANSITION_CONFIGURE)
+            assert state() == State.PRIMARY_STATE_UNCONFIGURED
+            assert spin_until(executor, lambda: info and info[-1]['reason'], 5.0)
+            assert 'cannot connect to the test_machine' in info[-1]['reason']
+            assert f'127.0.0.1:{port}' in info[-1]['reason']
+            assert 'refused' in info[-1]['reason'].lower()
+            with DeviceSim(tmp_path, port=port) as dev:
+                assert transition(Transition.TRANSITION_CONFIGURE)
+                assert state() == State.PRIMARY_STATE_INACTIVE
+                assert transition(Transition.TRANSITION_ACTIVATE)
+                assert state() == State.PRIMARY_STATE_ACTIVE
+                assert spin_until(executor, lambda: node.count_subscribers(
+                    topics.DISPLACEMENT_COMMAND) == 1, 10.0)
+                assert transition(Transition.TRANSITION_DEACTIVATE)
+                assert state() == State.PRIMARY_STATE_INACTIVE
+                assert spin_until(executor, lambda: node.count_subscribers(
+                    topics.DISPLACEMENT_COMMAND) == 0, 10.0)
+                assert transition(Transition.TRANSITION_CLEANUP)
+                assert state() == State.PRIMARY_STATE_UNCONFIGURED
+                spin_until(executor, lambda: False, 0.3)
+                holds = [e['value'] for e in dev.events('hold')]
+                assert holds == [False, True]  # activate releases, deactivate holds
+                kinds = [e['event'] for e in dev.events('connect', 'disconnect')]
+                assert kinds == ['connect', 'disconnect']  # cleanup released the device
+                assert transition(Transition.TRANSITION_CONFIGURE)
+                assert state() == State.PRIMARY_STATE_INACTIVE
+    finally:
+        for p in procs.values():
+            p.stop()
+
+
+def test_autostart_without_device_exits_with_the_reason(tmp_path):
+    port = free_port()
+    procs = start_nodes(tmp_path, {'hw.port': port}, names=('pressure_controller',),
+                        integrator=False)
+    try:
+        assert procs['pressure_controller'].wait(timeout=30) == 1
+    finally:
+        procs['pressure_controller'].stop()
+    log = (tmp_path / 'pressure_controller.log').read_text()
+    assert f'cannot connect to the pressure_regulator at 127.0.0.1:{port}' in log
+
+
+def test_device_sim_refuses_a_bad_fault_in_one_line(tmp_path):
+    out = airspring('device-sim', '--fault', 'melt:register=force', cwd=tmp_path, timeout=60)
+    assert out.returncode == 2
+    assert "unknown fault 'melt'" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_the_documented_example_map_is_valid():
+    import re
+
+    import yaml
+
+    from airspring_hw_bridge.modbus import RegisterMap
+
+    doc = (pathlib.Path(__file__).resolve().parents[1] / 'docs' / 'hardware.md').read_text()
+    example = re.findall(r'```yaml\n(.*?)```', doc, re.S)[-1]
+    regmap = RegisterMap.from_dict(yaml.safe_load(example), 'docs/hardware.md')
+    assert regmap['test_machine']['force'].scale == 1000.0
+    assert regmap['pressure_regulator']['setpoint'].high == 1.0e6

@@ -1,0 +1,135 @@
+"""Crash recovery: a killed rig, integrator, recorder or whole run; nothing lost, nothing twice."""
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from airspring_msgs.msg import TestStatus
+
+from airspring_integrator.bag import bag_series, read_bag
+from airspring_integrator.processes import NodeProcess, executable
+from airspring_rig_sim import graph as topics
+from graphs import graph
+from rostest import ros_node, spin_until
+
+CASE = 'paper-step-10kN'
+AIRSPRING = str(executable('airspring_integrator', 'airspring'))
+
+
+def children(pid):
+    out = subprocess.run(['pgrep', '-P', str(pid)], capture_output=True, text=True).stdout
+    return [int(p) for p in out.split()]
+
+
+def cmdline(pid):
+    try:
+        return open(f'/proc/{pid}/cmdline').read().replace('\0', ' ')
+    except OSError:
+        return ''
+
+
+@pytest.fixture(scope='module')
+def reference(tmp_path_factory):
+    """Committed strokes and forces of an uninterrupted run."""
+    cwd = tmp_path_factory.mktemp('ref')
+    out = subprocess.run([AIRSPRING, 'run', '--case', CASE, '--bag', 'ref', '--json'],
+                         capture_output=True, text=True, timeout=180, cwd=cwd)
+    assert out.returncode == 0, out.stderr
+    return bag_series(cwd / 'ref')
+
+
+def assert_same_trajectory(series, ref):
+    np.testing.assert_array_equal(series.step, ref.step)  # every step once, in order
+    np.testing.assert_array_equal(series.stroke_command, ref.stroke_command)
+    np.testing.assert_allclose(series.force, ref.force, rtol=1e-9)
+
+
+def wait_for_progress(run, step):
+    """Read `airspring run`'s progress lines (stderr) until it reports `step` or more."""
+    for line in run.stderr:
+        words = line.split()
+        if len(words) > 2 and words[1] == 'step' and int(words[2].split('/')[0]) >= step:
+            return int(words[2].split('/')[0])
+    raise AssertionError(f'the run ended before reaching step {step}')
+
+
+def test_killed_rig_holds_then_resumes_after_restart(tmp_path, reference):
+    with graph(tmp_path, CASE, {'delay': 0.01, 'step_timeout': 1.0}) as procs:
+        with ros_node('probe') as (node, executor):
+            status = []
+            node.create_subscription(TestStatus, topics.STATUS, status.append,
+                                     topics.STATUS_QOS)
+            assert spin_until(executor, lambda: status and status[-1].step >= 50, 60.0)
+            procs['rig'].kill()
+            killed_at = status[-1].step
+            assert spin_until(executor, lambda: status[-1].state == TestStatus.STATE_HOLDING,
+                              30.0)
+            held = status[-1]
+            assert held.step in (killed_at, killed_at + 1) and 'watchdog' in held.reason
+            log = open(tmp_path / 'rig-restarted.log', 'w')
+            procs['rig'] = NodeProcess('airspring_rig_sim', 'rig', ros_args=[
+                '--params-file', str(tmp_path / 'case.yaml')], log=log)
+            assert spin_until(executor, lambda: status[-1].state == TestStatus.STATE_DONE,
+                              120.0)
+        assert procs['integrator'].wait(timeout=30) == 0
+    assert_same_trajectory(bag_series(tmp_path / 'bag'), reference)
+    committed = [m.step for _, m in read_bag(tmp_path / 'bag').topic(topics.STATUS)
+                 if m.state == TestStatus.STATE_RUNNING]
+    assert set(committed) == set(range(200))  # steps 0..199 committed, 200 is DONE
+    assert committed == sorted(committed)
+
+
+def test_whole_run_killed_then_resumed_from_its_bag(tmp_path, reference):
+    run = subprocess.Popen([AIRSPRING, 'run', '--case', CASE, '--set', 'delay=0.01',
+                            '--bag', 'crashed'], cwd=tmp_path, stderr=subprocess.PIPE, text=True)
+    bag = tmp_path / 'crashed'
+    wait_for_progress(run, 30)
+    # A PC crash: every process of the run dies at once (the nodes first, or they would be
+    # told to stop cleanly when their parent dies).
+    pids = [*children(run.pid), run.pid]
+    for pid in pids:
+        os.kill(pid, signal.SIGKILL)
+    run.wait()
+    deadline = time.monotonic() + 10
+    while any(os.path.exists(f'/proc/{p}') for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.05)  # the kernel releases their locks when they are gone
+    crashed = bag_series(bag)
+    assert not crashed.complete and 10 <= len(crashed) < 201
+    out = subprocess.run([AIRSPRING, 'run', '--resume', 'crashed', '--bag', 'resumed',
+                          '--json'], capture_output=True, text=True, timeout=180, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout)
+    assert summary['complete'] and summary['final_state'] == 'DONE'
+    resumed = bag_series(tmp_path / 'resumed')
+    assert_same_trajectory(resumed, reference)
+    assert resumed.parameters['resume_from'] == 'crashed'
+
+
+def test_resume_refuses_case_or_a_bag_that_is_not_there(tmp_path):
+    out = subprocess.run([AIRSPRING, 'run', '--resume', 'nope'], capture_output=True,
+                         text=True, cwd=tmp_path, timeout=60)
+    assert out.returncode == 2 and out.stderr.count('\n') == 1 and 'nope' in out.stderr
+
+
+def test_killed_recorder_is_reported_as_an_incomplete_record(tmp_path):
+    run = subprocess.Popen([AIRSPRING, 'run', '--case', CASE, '--set', 'delay=0.01',
+                            '--bag', 'bag', '--json'], cwd=tmp_path, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    bag = tmp_path / 'bag'
+    wait_for_progress(run, 30)
+    recorder = [p for p in children(run.pid)
+                if '/lib/airspring_integrator/recorder ' in cmdline(p)]
+    assert len(recorder) == 1
+    os.kill(recorder[0], signal.SIGKILL)
+    stdout, stderr = run.communicate(timeout=120)  # (progress lines read so far are gone)
+    assert run.returncode != 0
+    assert 'record is incomplete' in stderr
+    summary = json.loads(stdout)
+    assert summary['complete'] is False
+    series = bag_series(bag)
+    assert 10 <= len(series) < 201
+    np.testing.assert_array_equal(series.step, np.arange(len(series)))
