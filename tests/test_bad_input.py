@@ -271,9 +271,6 @@ def test_wrong_types_are_refused_naming_the_parameter(name, value):
         raises_naming(p, p.check, True)  # a bool is not a number
 
 
-@pytest.mark.xfail(strict=True, reason='Param.check turns any value of a free-text parameter '
-                   'into text (None -> "None", [1] -> "[1]"): a wrong type in a case file is '
-                   'not refused (parameters.py; not in this change)')
 @pytest.mark.parametrize('name', [n for n in ALL if kind_of(config.PARAMETERS[n]) == 'str'])
 def test_wrong_types_for_free_text_parameters_are_refused(name):
     p = config.PARAMETERS[name]

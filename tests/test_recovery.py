@@ -133,3 +133,23 @@ def test_killed_recorder_is_reported_as_an_incomplete_record(tmp_path):
     series = bag_series(bag)
     assert 10 <= len(series) < 201
     np.testing.assert_array_equal(series.step, np.arange(len(series)))
+
+
+def test_ctrl_c_aborts_cleanly(tmp_path):
+    run = subprocess.Popen([AIRSPRING, 'run', '--case', CASE, '--set', 'delay=0.01',
+                            '--bag', 'bag'], cwd=tmp_path, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    wait_for_progress(run, 30)
+    nodes = children(run.pid)
+    assert len(nodes) == 5
+    run.send_signal(signal.SIGINT)
+    _, stderr = run.communicate(timeout=120)
+    assert run.returncode == 130
+    assert 'interrupted, aborting the test' in stderr
+    assert not any(os.path.exists(f'/proc/{p}') for p in nodes)  # every process stopped
+    record = read_bag(tmp_path / 'bag')
+    assert record.complete  # the recorder closed the bag
+    last = record.topic(topics.STATUS)[-1][1]
+    assert last.state == TestStatus.STATE_ABORTED and 'operator' in last.reason
+    series = bag_series(tmp_path / 'bag')
+    assert 30 <= len(series) < 201

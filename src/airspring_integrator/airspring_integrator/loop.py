@@ -135,6 +135,9 @@ class PseudoDynamicLoop:
                 self.reason = f'{self.n_steps} steps done'
                 return None
             return self._propose()
+        return self._first_command()
+
+    def _first_command(self) -> Command:
         u0 = self.experiment.u0
         return self._issue(Command(0, 0.0, u0, self.experiment.pressure_setpoint(u0)))
 
@@ -157,7 +160,7 @@ class PseudoDynamicLoop:
         self._pause_requested = False
         self.state = RUNNING
         self.trip = None
-        return self._propose()
+        return self._propose() if self.last is not None else self._first_command()
 
     def abort(self, reason: str) -> None:
         if self.state in (DONE, ABORTED):
@@ -204,6 +207,11 @@ class PseudoDynamicLoop:
         (stroke_m, force), (pressure, _) = self._awaited.reaction, self._awaited.pressure
         cmd = self.command
         trip = self._check('max_force', abs(force), cmd.step)
+        if trip is not None:
+            # An over-limit force is never applied: the step stays uncommitted (a resumed hold
+            # re-commands the same step), the test holds or aborts.
+            self._awaited = _Awaited()
+            return self._trip(trip)
         if cmd.step == 0:
             self.reference_force = force
             self.stepper = self.experiment.stepper(r0=0.0)
@@ -216,8 +224,6 @@ class PseudoDynamicLoop:
         if self.state == HOLDING and self.trip is None:
             self.state = RUNNING
             self.reason = ''
-        if trip is not None:
-            return self._trip(trip)
         if cmd.step >= self.n_steps:
             self.state = DONE
             self.reason = f'{self.n_steps} steps done'

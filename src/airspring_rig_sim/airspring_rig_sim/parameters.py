@@ -43,7 +43,8 @@ class Param:
             if self.high is not None and value > self.high:
                 raise ValueError(f'{self.name} must be <= {self.high}{unit}, got {value}{unit}')
             return value
-        value = str(value)
+        if not isinstance(value, str):
+            raise ValueError(f'{self.name} must be text, got {value!r}')
         if self.choices is not None and value not in self.choices:
             raise ValueError(f'{self.name} must be one of {", ".join(self.choices)}, '
                              f'got {value!r}')
