@@ -185,7 +185,12 @@ def test_limit_stops_the_test_before_the_device_gets_the_command(tmp_path, limit
     status = [m for _, m in record.topic(topics.STATUS)]
     assert status[-1].state == TestStatus.STATE_ABORTED and limit in status[-1].reason
     s = bag_series(tmp_path / summ['bag'])
-    np.testing.assert_array_equal(s.step, np.arange(last + 1))
+    # Every step up to the trip is committed; a measured over-limit force is never applied, so
+    # the step that measured it is not committed either (its reaction is in the bag).
+    np.testing.assert_array_equal(s.step, np.arange(trip if limit == 'max_force' else last + 1))
+    if limit == 'max_force':
+        reactions = [m for _, m in record.topic(topics.REACTION) if m.step == trip]
+        assert reactions and abs(reactions[0].force) > threshold
 
 
 def test_dropped_connection_reconnects_and_no_step_is_applied_twice(runs, tmp_path):

@@ -136,7 +136,8 @@ def test_killed_recorder_is_reported_as_an_incomplete_record(tmp_path):
 
 
 def test_ctrl_c_aborts_cleanly(tmp_path):
-    run = subprocess.Popen([AIRSPRING, 'run', '--case', CASE, '--set', 'delay=0.01',
+    # 50 ms a step: about 8 s of test left when Ctrl-C comes at step 30.
+    run = subprocess.Popen([AIRSPRING, 'run', '--case', CASE, '--set', 'delay=0.05',
                             '--bag', 'bag'], cwd=tmp_path, stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True)
     wait_for_progress(run, 30)

@@ -69,6 +69,9 @@ def test_node_executable_starts_and_joins_the_graph(package, name, tmp_path):
     table.write_text('stroke_m,force_N,pressure_gauge_Pa\n0,0,2e5\n0.01,1000,2.1e5\n')
     required = {'recorder': ['-p', f'bag:={tmp_path / "bag"}'],
                 'replay_rig': ['-p', f'replay_table:={table}']}
+    if package == 'airspring_hw_bridge':
+        # No device here: the lifecycle node starts unconfigured and waits for transitions.
+        required[name] = ['-p', 'autostart_lifecycle:=false']
     node_name = {'replay_rig': 'rig'}.get(name, name)
     proc = NodeProcess(package, name, ros_args=required.get(name, []))
     try:

@@ -8,6 +8,8 @@ set-point, or after `max_settle_time` with settled = False.
 import math
 from dataclasses import dataclass
 
+from airspring_rig_sim._checks import finite, positive
+
 
 @dataclass
 class SettleResult:
@@ -16,13 +18,6 @@ class SettleResult:
     pressure_gauge: float
     settled: bool
     settle_time: float
-
-
-def _finite(name: str, value: float, unit: str) -> float:
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f'{name} must be finite, got {value} {unit}')
-    return value
 
 
 class FirstOrderRegulator:
@@ -38,21 +33,15 @@ class FirstOrderRegulator:
     def __init__(self, time_constant: float = 0.2, tolerance: float = 1.0,
                  max_settle_time: float = 10.0, initial_pressure_gauge: float = 0.0,
                  max_pressure_gauge: float = 1.0e6):
-        self.time_constant = _finite('time_constant', time_constant, 's')
-        self.tolerance = _finite('tolerance', tolerance, 'Pa')
-        self.max_settle_time = _finite('max_settle_time', max_settle_time, 's')
-        self.max_pressure_gauge = _finite('max_pressure_gauge', max_pressure_gauge, 'Pa')
-        for name, value, unit in (('time_constant', self.time_constant, 's'),
-                                  ('tolerance', self.tolerance, 'Pa'),
-                                  ('max_settle_time', self.max_settle_time, 's'),
-                                  ('max_pressure_gauge', self.max_pressure_gauge, 'Pa')):
-            if value <= 0.0:
-                raise ValueError(f'{name} must be positive, got {value} {unit}')
-        self.pressure_gauge = _finite('initial_pressure_gauge', initial_pressure_gauge, 'Pa')
+        self.time_constant = positive('time_constant', time_constant, 's')
+        self.tolerance = positive('tolerance', tolerance, 'Pa')
+        self.max_settle_time = positive('max_settle_time', max_settle_time, 's')
+        self.max_pressure_gauge = positive('max_pressure_gauge', max_pressure_gauge, 'Pa')
+        self.pressure_gauge = finite('initial_pressure_gauge', initial_pressure_gauge, 'Pa')
 
     def settle(self, setpoint_gauge: float) -> SettleResult:
         """Drive the pressure to `setpoint_gauge` [Pa gauge] and return where it settled."""
-        setpoint = _finite('pressure_gauge', setpoint_gauge, 'Pa')
+        setpoint = finite('pressure_gauge', setpoint_gauge, 'Pa')
         target = min(setpoint, self.max_pressure_gauge)
         error = abs(self.pressure_gauge - target)
         if error <= self.tolerance:
