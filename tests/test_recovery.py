@@ -154,3 +154,20 @@ def test_ctrl_c_aborts_cleanly(tmp_path):
     assert last.state == TestStatus.STATE_ABORTED and 'operator' in last.reason
     series = bag_series(tmp_path / 'bag')
     assert 30 <= len(series) < 201
+
+
+def test_airspring_run_restarts_a_crashed_rig_and_finishes(tmp_path, reference):
+    run = subprocess.Popen([AIRSPRING, 'run', '--case', CASE, '--set', 'delay=0.01',
+                            '--set', 'step_timeout=1', '--bag', 'bag', '--json'], cwd=tmp_path,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for_progress(run, 30)
+    rig = [p for p in children(run.pid) if '/lib/airspring_rig_sim/rig ' in cmdline(p)]
+    assert len(rig) == 1
+    os.kill(rig[0], signal.SIGKILL)
+    stdout, stderr = run.communicate(timeout=180)
+    assert run.returncode == 0, stderr
+    assert 'rig exited with code -9; restarting it (1/3)' in stderr
+    summary = json.loads(stdout)
+    assert summary['restarts'] == {'rig': 1} and summary['final_state'] == 'DONE'
+    assert summary['steps'] == 200
+    assert_same_trajectory(bag_series(tmp_path / 'bag'), reference)

@@ -517,6 +517,18 @@ class BagSeries:
         return len(self.step)
 
 
+STATUS_RUNNING, STATUS_PAUSED, STATUS_HOLDING, STATUS_DONE = 1, 2, 3, 5
+
+
+@dataclasses.dataclass
+class _StatusReaction:
+    """A reaction rebuilt from a status: step, measured stroke unknown (NaN), force [N]."""
+
+    step: int
+    stroke: float
+    force: float
+
+
 def _finite(msg) -> bool:
     return all(math.isfinite(getattr(msg, f)) for f in ('stroke', 'force', 'pressure_gauge',
                                                          'time') if hasattr(msg, f))
@@ -546,8 +558,16 @@ def bag_series(path) -> BagSeries:
     pressures = _first_by_step(record.topic('pressure'))
     statuses = record.topic('status')
     state: dict = {}
+    reported: dict = {}  # step -> status that reported it committed (it carries the force used)
     for _, msg in statuses:
         state[int(msg.step)] = int(msg.state)  # the last status of a step wins
+        if int(msg.state) in (STATUS_RUNNING, STATUS_PAUSED, STATUS_HOLDING, STATUS_DONE):
+            reported.setdefault(int(msg.step), msg)
+    # A reaction the recorder missed (a rig restarted before the recorder discovered it) is
+    # taken from the integrator's status of that step: the force it committed.
+    for n, msg in reported.items():
+        if n not in reactions and n in commands and math.isfinite(msg.force):
+            reactions[n] = _StatusReaction(msg.step, math.nan, msg.force)
     steps = sorted(set(commands) & set(reactions))
     if statuses:
         last = max(state)
