@@ -48,6 +48,10 @@ def test_run_agrees_with_simulate_within_half_a_percent(sim_run):
     # Noise off, the only difference is the regulator's 1 Pa settling band.
     assert run['peak_displacement'] == pytest.approx(sim['peak_displacement'], rel=1e-4)
     assert run['steps'] == sim['steps'] == STEPS
+    # --json: the keys of `airspring simulate`, plus those of a run.
+    assert set(sim) <= set(run) and {'bag', 'steps_per_second', 'ignored_messages'} <= set(run)
+    assert len(run['series']['u']) == STEPS + 1
+    assert run['series']['u'][STEPS] == pytest.approx(sim['series']['u'][STEPS], rel=1e-3)
     assert run['ignored_messages'] == 0
     assert run['complete'] is True and run['final_state'] == 'DONE'
     assert run['steps_per_second'] > 0
@@ -61,6 +65,7 @@ def test_run_writes_bag_plot_and_summary(sim_run):
     assert (run_dir / 'report.png').stat().st_size > 10_000
     saved = json.loads((run_dir / 'summary.json').read_text())
     assert saved['peak_displacement'] == run['peak_displacement']
+    assert 'series' not in saved
 
 
 def test_bag_holds_every_step_once_in_order(sim_run):

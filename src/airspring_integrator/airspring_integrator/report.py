@@ -68,6 +68,8 @@ def report(path, plot: str = None) -> dict:
     series = series_from_bag(record)
     out = summary(series)
     out['case'] = record.parameters.get('case', '')
+    out['series'] = {'t': series.t, 'u': series.u, 'r': series.r, 'k': series.k,
+                     'pressure': record.pressure}
     out['bag'] = str(path)
     out['complete'] = bool(record.complete)
     states = [s for s in record.state if s != bagmod.STATE_NONE]

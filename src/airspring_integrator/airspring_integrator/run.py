@@ -280,5 +280,6 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
     if recorder_lost:
         summary['complete'] = False
     summary['run_dir'] = str(out)
-    (out / 'summary.json').write_text(reportmod.to_json(summary, indent=2) + '\n')
+    (out / 'summary.json').write_text(reportmod.to_json(
+        {k: v for k, v in summary.items() if k != 'series'}, indent=2) + '\n')
     return summary
