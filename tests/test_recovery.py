@@ -136,10 +136,13 @@ def test_killed_recorder_is_reported_as_an_incomplete_record(tmp_path):
 
 
 def test_ctrl_c_aborts_cleanly(tmp_path):
-    # 50 ms a step: about 8 s of test left when Ctrl-C comes at step 30.
+    # 50 ms a step: about 8 s of test left when Ctrl-C comes at step 30. Started with SIGINT
+    # ignored, as a script's background job is (and as it was once inherited in a full test
+    # session): `airspring run` must still abort on it.
     run = subprocess.Popen([AIRSPRING, 'run', '--case', CASE, '--set', 'delay=0.05',
                             '--bag', 'bag'], cwd=tmp_path, stdout=subprocess.PIPE,
-                           stderr=subprocess.PIPE, text=True)
+                           stderr=subprocess.PIPE, text=True,
+                           preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     wait_for_progress(run, 30)
     nodes = children(run.pid)
     assert len(nodes) == 5

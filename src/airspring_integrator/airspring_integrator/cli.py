@@ -7,6 +7,7 @@ import argparse
 import csv
 import math
 import pathlib
+import signal
 import sys
 import warnings
 
@@ -140,6 +141,10 @@ def _print_summary(title: str, summ: dict) -> None:
 
 def cmd_run(args) -> int:
     from airspring_integrator.run import RunError, resume_parameters, run
+
+    # Ctrl-C (SIGINT) aborts the test cleanly, also when this process was started with SIGINT
+    # ignored (as a shell script's background job is).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
     last = None
     if args.resume:

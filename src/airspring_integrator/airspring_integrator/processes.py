@@ -19,7 +19,10 @@ from ament_index_python.packages import get_package_prefix
 
 def _die_with_parent() -> None:
     """In the child: get SIGTERM when the process that started us dies (Linux prctl), so a
-    killed `airspring run` does not leave its nodes running."""
+    killed `airspring run` does not leave its nodes running; and take SIGINT by default even if
+    we were started with it ignored (a background job of a script), since SIGINT is how nodes
+    are stopped cleanly."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
     try:
         import ctypes
 
