@@ -79,7 +79,7 @@ def report(path, plot: str = None) -> dict:
     if plot:
         from airspring_integrator.plots import response_plot
         response_plot([('pseudo-dynamic', series.t, series.u, series.r)], plot,
-                      title=f'{out["case"]}: recorded test ({len(record)} steps)')
+                      title=f'{out["case"]}: recorded test (steps 0 to {record.step[-1]})')
     return out
 
 

@@ -132,7 +132,10 @@ def _printer(total_steps: int, stream=sys.stderr):
         final = msg.state in (4, 5)
         if not final and now - state['t'] < 0.5:
             return
+        if state.get('last') == (msg.state, msg.step, msg.reason):
+            return  # the same status again (a heartbeat or the final one re-sent)
         state['t'] = now
+        state['last'] = (msg.state, msg.step, msg.reason)
         line = (f'{names[msg.state]:8s} step {msg.step:6d}/{total_steps}  t = {msg.time:8.4f} s  '
                 f'stroke = {msg.stroke * 1e3:9.4f} mm  force = {msg.force:11.2f} N')
         if msg.reason and msg.state != 1:
