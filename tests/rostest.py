@@ -31,3 +31,16 @@ def spin_until(executor, predicate, timeout: float) -> bool:
             return True
         executor.spin_once(timeout_sec=0.05)
     return predicate()
+
+
+@contextlib.contextmanager
+def status_probe(name: str = 'probe'):
+    """A `ros_node` that collects every TestStatus of the test: yields (node, executor, list)."""
+    from airspring_msgs.msg import TestStatus
+
+    from airspring_rig_sim import graph
+
+    with ros_node(name) as (node, executor):
+        status = []
+        node.create_subscription(TestStatus, graph.STATUS, status.append, graph.STATUS_QOS)
+        yield node, executor, status

@@ -14,7 +14,7 @@ from airspring_integrator.bag import bag_series, read_bag
 from airspring_integrator.processes import executable
 from airspring_rig_sim import graph as topics
 from graphs import graph
-from rostest import ros_node, spin_until
+from rostest import spin_until, status_probe
 
 CASE = 'paper-step-10kN'
 STEPS = 200
@@ -123,10 +123,7 @@ def test_pause_and_resume_gives_the_uninterrupted_result(sim_run, tmp_path):
     cwd, run, _ = sim_run
     ref_steps, ref_u = committed_strokes(cwd / run['bag'])
     with graph(tmp_path, CASE, {'pause_at_step': 50}) as procs:
-        with ros_node('probe') as (node, executor):
-            status = []
-            node.create_subscription(TestStatus, topics.STATUS, status.append,
-                                     topics.STATUS_QOS)
+        with status_probe() as (node, executor, status):
             assert spin_until(executor, lambda: any(
                 m.state == TestStatus.STATE_PAUSED for m in status), 60.0)
             paused = [m for m in status if m.state == TestStatus.STATE_PAUSED][-1]
@@ -153,10 +150,7 @@ def test_stale_duplicate_and_nan_messages_are_ignored_and_counted(tmp_path):
         sub = tmp_path / ('inject' if inject else 'clean')
         sub.mkdir()
         with graph(sub, CASE, sets) as procs:
-            with ros_node('probe') as (node, executor):
-                status = []
-                node.create_subscription(TestStatus, topics.STATUS, status.append,
-                                         topics.STATUS_QOS)
+            with status_probe() as (node, executor, status):
                 reaction = node.create_publisher(ReactionMeasurement, topics.REACTION,
                                                  topics.STEP_QOS)
                 pressure = node.create_publisher(PressureMeasurement, topics.PRESSURE,
@@ -188,10 +182,7 @@ def test_killed_integrator_leaves_a_readable_bag_up_to_the_last_step(sim_run, tm
     cwd, run, _ = sim_run
     ref_steps, ref_u = committed_strokes(cwd / run['bag'])
     with graph(tmp_path, CASE, {'delay': 0.01}) as procs:
-        with ros_node('probe') as (node, executor):
-            status = []
-            node.create_subscription(TestStatus, topics.STATUS, status.append,
-                                     topics.STATUS_QOS)
+        with status_probe() as (node, executor, status):
             assert spin_until(executor, lambda: status and status[-1].step >= 80, 60.0)
             procs['integrator'].kill()
             last = status[-1].step

@@ -14,7 +14,7 @@ from airspring_integrator.bag import bag_series, read_bag
 from airspring_integrator.processes import NodeProcess, executable
 from airspring_rig_sim import graph as topics
 from graphs import graph
-from rostest import ros_node, spin_until
+from rostest import spin_until, status_probe
 
 CASE = 'paper-step-10kN'
 AIRSPRING = str(executable('airspring_integrator', 'airspring'))
@@ -59,10 +59,7 @@ def wait_for_progress(run, step):
 
 def test_killed_rig_holds_then_resumes_after_restart(tmp_path, reference):
     with graph(tmp_path, CASE, {'delay': 0.01, 'step_timeout': 1.0}) as procs:
-        with ros_node('probe') as (node, executor):
-            status = []
-            node.create_subscription(TestStatus, topics.STATUS, status.append,
-                                     topics.STATUS_QOS)
+        with status_probe() as (node, executor, status):
             assert spin_until(executor, lambda: status and status[-1].step >= 50, 60.0)
             procs['rig'].kill()
             killed_at = status[-1].step
