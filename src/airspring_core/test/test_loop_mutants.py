@@ -318,12 +318,13 @@ def test_restore_refusals():
     forces = [c.forces for c in rows]
     pressures = [c.pressures for c in rows]
     for bad in ([], [1, 2], [0, 2], [0, 1, 1]):
-        with pytest.raises(ValueError, match='steps 0, 1, 2, ... without gaps'):
+        with pytest.raises(ValueError, match=r'^a resumable record holds steps 0, 1, 2, \.\.\. '
+                           'without gaps$'):
             sdof().restore(bad, times[:len(bad)], strokes[:len(bad)], forces[:len(bad)],
                            pressures[:len(bad)])
     started = sdof()
     started.start()
-    with pytest.raises(RuntimeError, match='restore needs a fresh loop'):
+    with pytest.raises(RuntimeError, match='^restore needs a fresh loop$'):
         started.restore(steps, times, strokes, forces, pressures)
     restored = sdof()
     restored.restore(steps[:3], times[:3], strokes[:3], forces[:3], pressures[:3])
@@ -335,10 +336,18 @@ def test_restore_refusals():
     with pytest.raises(ValueError, match=r'the record does not match its parameters: step 5 '
                        r'commanded \S+ m, replay gives \S+ m$'):
         sdof().restore(steps, times, moved, forces, pressures)
-    # a command equal to the replay within round-off (1e-13 relative) is the same command
+    # a command equal to the replay within round-off (1e-13 relative) is the same command,
+    # one 1e-10 off is not
     close = [list(s) for s in strokes]
     close[5][0] *= 1.0 + 1e-13
     assert sdof().restore(steps, times, close, forces, pressures) == 20
+    close[5][0] *= 1.0 + 1e-10
+    with pytest.raises(ValueError, match='step 5 commanded'):
+        sdof().restore(steps, times, close, forces, pressures)
+    # at rest (the command 0.0 m) within 1e-15 m absolute
+    rest = [list(s) for s in strokes]
+    rest[0][0] = 5e-16
+    assert sdof().restore(steps, times, rest, forces, pressures) == 20
 
 
 def test_a_restored_finished_record_starts_as_done():
@@ -377,8 +386,9 @@ def test_specimen_index_and_names():
     assert loop.specimen_names(params(QUARTER)) == ('corner',)
 
 
-def test_recorded_run_of_a_quarter_car_every_field():
-    p = params(QUARTER, duration=0.1)
+def quarter_record(p, short=0.01):
+    """A quarter-car test on a rig that stops `short` of each commanded stroke from u0 (the
+    force read there): its strokes, measured strokes and forces (1-D: one specimen)."""
     lp = loop.PseudoDynamicLoop(p)
     springs = lp.experiment.springs
     u0 = lp.experiment.u0
@@ -386,10 +396,19 @@ def test_recorded_run_of_a_quarter_car_every_field():
     while cmd is not None:
         u = cmd.strokes[0]
         lp.on_pressure(cmd.step, float(springs[0].pressure_gauge(u)), True)
-        reached = u - 0.01 * (u - u0)           # a rig 1 % short, the force read there
+        reached = u - short * (u - u0)
         cmd = lp.on_reaction(cmd.step, reached, float(springs[0].force(reached)))
         rows.append((lp.last.stroke, lp.last.measured_stroke, lp.last.force))
-    strokes, measured, forces = (np.array(x) for x in zip(*rows))   # 1-D: one specimen
+    assert lp.state == loop.DONE
+    return tuple(np.array(x) for x in zip(*rows))
+
+
+def test_recorded_run_of_a_quarter_car_every_field():
+    # the bump from t = 0, the test at u0 = 10 mm: strokes, forces and references all differ
+    p = params(QUARTER, duration=0.1, bump_start=0.0, u0=0.01)
+    u0 = 0.01
+    strokes, measured, forces = quarter_record(p)
+    assert np.ptp(strokes) > 0.02 and strokes[0] == u0
     run = loop.recorded_run(p, strokes, measured, forces)
     assert run.status == 'done' and run.reason == ''
     np.testing.assert_array_equal(run.command[:, 0], strokes - u0)
@@ -400,8 +419,18 @@ def test_recorded_run_of_a_quarter_car_every_field():
     assert len(run.stability_ratio) == 101
     part = loop.recorded_run(p, strokes[:40], measured[:40], forces[:40])
     assert (part.status, part.reason) == ('partial', '39 of 100 steps recorded')
-    with pytest.raises(ValueError, match='the record holds no committed step'):
+    last = loop.recorded_run(p, strokes[:-1], measured[:-1], forces[:-1])
+    assert (last.status, last.reason) == ('partial', '99 of 100 steps recorded')
+    hold = loop.recorded_run(p, strokes[:1], measured[:1], forces[:1])   # only the hold
+    assert (hold.status, len(hold.t), hold.reason) == ('partial', 1, '0 of 100 steps recorded')
+    with pytest.raises(ValueError, match='^the record holds no committed step$'):
         loop.recorded_run(p, [], [], [])
+    for i, what in enumerate(('strokes', 'measured strokes', 'forces')):
+        rows = [strokes, measured, forces]
+        rows[i] = np.stack([rows[i], rows[i]], axis=1)
+        with pytest.raises(ValueError, match=rf'^the record holds {what} of shape \(101, 2\), '
+                           r'the test needs \(101, 1\) \(101 steps, 1 specimens\)$'):
+            loop.recorded_run(p, *rows)
     moved = strokes.copy()
     moved[7] += 1e-9
     with pytest.raises(ValueError, match=r'step 7 commanded \S+ m of specimen corner, replay '
@@ -410,6 +439,34 @@ def test_recorded_run_of_a_quarter_car_every_field():
     close = strokes.copy()
     close[7] *= 1.0 + 1e-13
     assert loop.recorded_run(p, close, measured, forces).status == 'done'
+    close[7] *= 1.0 + 1e-10
+    with pytest.raises(ValueError, match='step 7 commanded'):
+        loop.recorded_run(p, close, measured, forces)
+
+
+def test_recorded_run_at_rest_takes_round_off_of_a_zero_stroke():
+    # before the bump the quarter car is at rest at u0 = 0: every command is 0.0 m
+    p = params(QUARTER, duration=0.02)
+    strokes, measured, forces = quarter_record(p)
+    assert np.all(strokes == 0.0)
+    rest = strokes.copy()
+    rest[3] = 5e-16                 # within 1e-15 m of the replay's 0.0
+    assert loop.recorded_run(p, rest, measured, forces).status == 'done'
+    rest[3] = 5e-15
+    with pytest.raises(ValueError, match='step 3 commanded'):
+        loop.recorded_run(p, rest, measured, forces)
+
+
+def test_an_sdof_test_away_from_zero_stroke_is_the_simulation():
+    # at u0 = 10 mm the preload is the hold's reading: the stepper starts from r = 0 there
+    lp = sdof(u0=0.01)
+    cmd, strokes = lp.start(), []
+    while cmd is not None:
+        strokes.append(cmd.stroke)
+        cmd = answer(lp, cmd)
+    run = lp.experiment.simulate()
+    np.testing.assert_array_equal(strokes, run.u)
+    assert strokes[0] == 0.01 and lp.last.restoring[0] == run.r[-1]
 
 
 def test_recorded_run_keeps_a_scheme_s_stability_ratio():
