@@ -481,3 +481,38 @@ def test_recorded_run_keeps_a_scheme_s_stability_ratio():
     run = loop.recorded_run(p, strokes, measured, forces)
     np.testing.assert_array_equal(run.stability_ratio[1:], ratios[1:])
     assert np.all(np.isfinite(run.stability_ratio))
+
+
+def test_restore_of_the_hold_alone_and_the_command_it_leaves():
+    strokes, rows = uninterrupted()
+    lp = sdof()
+    assert lp.restore([0], [0.0], [rows[0].strokes], [rows[0].forces],
+                      [rows[0].pressures]) == 0
+    assert lp.last == rows[0]                 # step 0: time 0, no restoring force, the set-point
+    assert lp.command == loop.Command(0, 0.0, (0.0,), rows[0].pressure_setpoints)
+    assert lp.start().stroke == strokes[1]
+    again = sdof()
+    again.restore([c.step for c in rows[:6]], [c.time for c in rows[:6]],
+                  [c.strokes for c in rows[:6]], [c.forces for c in rows[:6]],
+                  [c.pressures for c in rows[:6]])
+    c = rows[5]
+    assert again.command == loop.Command(5, c.time, c.strokes, c.pressure_setpoints)
+    for i, what in enumerate(('strokes', 'forces', 'pressures')):
+        cols = [[c.strokes for c in rows], [c.forces for c in rows], [c.pressures for c in rows]]
+        cols[i] = [x * 2 for x in cols[i]]
+        with pytest.raises(ValueError, match=rf'^the record holds {what} of shape \(21, 2\), '
+                           r'the test needs \(21, 1\) \(21 steps, 1 specimens\)$'):
+            sdof().restore([c.step for c in rows], [c.time for c in rows], *cols)
+
+
+def test_measurements_after_an_abort_are_ignored():
+    lp = sdof(max_force=30000.0)
+    cmd = to_step(lp, 1)
+    lp.on_pressure(cmd.step, cmd.pressure_gauge, True)
+    lp.on_reaction(cmd.step, cmd.stroke, 4e4)
+    assert lp.state == loop.ABORTED and lp.last.step == 1
+    ignored = lp.ignored
+    spring = lp.experiment.spring
+    assert lp.on_pressure(cmd.step, cmd.pressure_gauge, True) is None
+    assert lp.on_reaction(cmd.step, cmd.stroke, float(spring.force(cmd.stroke))) is None
+    assert lp.ignored == ignored + 2 and lp.last.step == 1 and lp.state == loop.ABORTED
