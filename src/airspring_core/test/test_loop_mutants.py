@@ -516,3 +516,45 @@ def test_measurements_after_an_abort_are_ignored():
     assert lp.on_pressure(cmd.step, cmd.pressure_gauge, True) is None
     assert lp.on_reaction(cmd.step, cmd.stroke, float(spring.force(cmd.stroke))) is None
     assert lp.ignored == ignored + 2 and lp.last.step == 1 and lp.state == loop.ABORTED
+
+
+def test_unsettled_pressures_are_counted_and_an_unknown_settle_time_is_said_so():
+    p = dict(paper_params(**SHORT))
+    p.pop('max_settle_time', None)             # the integrator's table sets it; here unknown
+    lp = on_springs(loop.PseudoDynamicLoop(p))
+    cmd = to_step(lp, 1)
+    for _ in range(2):
+        lp.on_reaction(cmd.step, cmd.stroke, float(lp.experiment.spring.force(cmd.stroke)))
+        lp.on_pressure(cmd.step, 2.1e5, False)
+        assert lp.state == loop.HOLDING
+        assert lp.reason.endswith('within max_settle_time = nan s; the step is held, '
+                                  'not committed')
+        cmd = lp.resume()
+    assert lp.unsettled == 2
+
+
+def test_pause_at_step_1_and_no_pause_without_the_parameter():
+    lp = sdof(pause_at_step=1)
+    cmd = lp.start()
+    while cmd is not None:
+        cmd = answer(lp, cmd)
+    assert (lp.state, lp.last.step) == (loop.PAUSED, 1)
+    p = dict(paper_params(**SHORT))
+    del p['pause_at_step']
+    lp = on_springs(loop.PseudoDynamicLoop(p))
+    cmd = lp.start()
+    while cmd is not None:
+        cmd = answer(lp, cmd)
+    assert lp.state == loop.DONE
+
+
+def test_the_energy_trip_s_whole_reason():
+    lp = sdof(max_energy_error=1e-7)
+    cmd = lp.start()
+    while cmd is not None:
+        cmd = answer(lp, cmd)
+    t = lp.trip
+    assert t.limit == 'max_energy_error' and lp.state == loop.HOLDING
+    assert lp.reason == (f'max_energy_error exceeded at step {t.step}: {t.value:.6g} 1 > '
+                         '1e-07 1 (energy balance error after the committed step; nothing '
+                         'further is commanded)')
