@@ -1,0 +1,171 @@
+"""Drift checks of figures the README and docs print from the code's own commands.
+
+Each test reads the figures from the document itself and compares them with what the named
+command gives today, to the printed digits (half a unit of the last digit). They check that the
+documents say what the code does, not that the code is right: the physics behind these figures is
+checked elsewhere (tests/test_vehicle_cases.py against the linearised quarter car and the lever
+rule, src/airspring_core/test/test_dynamic_rate.py against the manual's formula by hand). They are
+drift checks, not counted as physics.
+"""
+
+import json
+import pathlib
+import re
+import subprocess
+
+import pytest
+
+from airspring_core.experiment import make_experiment
+from airspring_core.specimens import bellows as bm
+from airspring_core.specimens.tabulated import DATA_DIR
+from airspring_integrator import config
+from airspring_integrator.processes import executable
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+README = (ROOT / 'README.md').read_text()
+VEHICLE_DOC = (ROOT / 'docs' / 'vehicle-cases.md').read_text()
+RATE_DOC = (ROOT / 'docs' / 'dynamic-rate.md').read_text()
+
+
+def printed(text: str) -> tuple:
+    """A printed number -> (value, half a unit of its last digit); '1,076', '1.5e-7', '0.8'."""
+    text = text.replace(',', '')
+    mantissa, _, exponent = text.partition('e')
+    decimals = len(mantissa.partition('.')[2])
+    scale = 10.0 ** int(exponent) if exponent else 1.0
+    return float(text), 0.5 * 10.0 ** -decimals * scale
+
+
+def assert_printed(text: str, value: float, what: str) -> None:
+    number, half = printed(text)
+    assert abs(value - number) <= half * (1 + 1e-9), f'{what}: printed {text}, code {value!r}'
+
+
+def airspring(*args):
+    out = subprocess.run([str(executable('airspring_integrator', 'airspring')), *args],
+                         capture_output=True, text=True, timeout=180, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
+
+
+def vehicle_rows() -> dict:
+    rows = {}
+    for line in VEHICLE_DOC.splitlines():
+        cells = [c.strip() for c in line.strip().strip('|').split('|')]
+        if cells and re.fullmatch(r'(quarter|full)-car-[\w-]+', cells[0]):
+            rows[cells[0]] = cells[1:]
+    return rows
+
+
+ROWS = vehicle_rows()
+
+
+def per_corner(cell: str) -> list:
+    """'8.55 / 25.8' -> [('corner', ['8.55', '25.8'])]; 'fl 3.53 / 11.1, rl 3.64 / 10.3' ->
+    [('fl', [...]), ('rl', [...])]."""
+    out = []
+    for part in cell.split(','  if re.match(r'[a-z]{2} ', cell) else '\0'):
+        words = part.split()
+        corner = words.pop(0) if words[0].isalpha() else 'corner'
+        out.append((corner, [w for w in words if w != '/']))
+    return out
+
+
+def test_vehicle_cases_table_lists_the_three_shipped_cases():
+    assert sorted(ROWS) == ['full-car-bump', 'full-car-iso8608-B', 'quarter-car-iso8608-C']
+
+
+@pytest.mark.parametrize('case', sorted(ROWS))
+def test_drift_check_vehicle_cases_table(case):
+    """docs/vehicle-cases.md, "The shipped cases": each figure is `airspring simulate --case`'s
+    (run here in-process through the same Experiment)."""
+    body, wk, travel, tyre, lift, energy = ROWS[case]
+    exp = make_experiment(config.test_parameters(case))
+    fig = exp.figures(exp.simulate())
+    assert fig['status'] == 'done'
+    assert_printed(body, fig['body_acceleration_rms'], 'body a RMS')
+    assert_printed(wk, fig['body_acceleration_wk_rms'], 'Wk RMS')
+    for corner, (rms, peak) in per_corner(travel):
+        assert_printed(rms, fig['suspension_travel_rms'][corner] * 1e3, f'{corner} travel RMS')
+        assert_printed(peak, fig['suspension_travel_peak'][corner] * 1e3, f'{corner} peak')
+    for corner, (value,) in per_corner(tyre):
+        assert_printed(value, fig['tyre_load_rms'][corner], f'{corner} tyre load RMS')
+    lifts = fig['wheel_lift_fraction']
+    if lift == '0':
+        assert max(lifts.values()) == 0.0
+    else:
+        side, value, percent = lift.split()
+        assert side == 'rear' and percent == '%'
+        assert lifts['fl'] == lifts['fr'] == 0.0
+        for corner in ('rl', 'rr'):
+            assert_printed(value, 100.0 * lifts[corner], f'{corner} wheel lift')
+    assert_printed(energy, fig['energy_error_peak'], 'energy error peak')
+
+
+def test_drift_check_readme_quarter_car_sentence_is_the_table_row():
+    """The README's quarter-car-iso8608-C sentence prints the table's row (checked above)."""
+    body, wk, travel, tyre, lift, energy = ROWS['quarter-car-iso8608-C']
+    (rms, peak), = [v for _, v in per_corner(travel)]
+    sentence = ' '.join(README.split())
+    for text in (f'body acceleration RMS {body} m/s^2 (Wk-weighted {wk})',
+                 f'suspension travel RMS {rms} mm and peak {peak} mm',
+                 f'dynamic tyre load RMS {tyre} N', 'no wheel lift' if lift == '0' else lift,
+                 f'energy balance error peak {energy}'):
+        assert text in sentence, text
+
+
+def test_drift_check_readme_paper_step_simulate_figures():
+    """README: `airspring simulate --case paper-step-10kN` gives 0.0786918 m peak and 0.082146 s
+    period."""
+    m = re.search(r'gives ([\d.]+) m peak\s+and ([\d.]+) s period', README)
+    assert m, 'the sentence moved'
+    sim = airspring('simulate', '--case', 'paper-step-10kN', '--json')
+    assert_printed(m.group(1), sim['peak_displacement'], 'peak')
+    assert_printed(m.group(2), sim['period'], 'period')
+
+
+def _rate_figures(pattern: str) -> tuple:
+    m = re.search(pattern, ' '.join(RATE_DOC.split()))
+    assert m, f'the sentence moved: {pattern}'
+    return m.groups()
+
+
+def test_drift_check_dynamic_rate_numatics_and_paper_case():
+    """docs/dynamic-rate.md, "The shipped Numatics table": `airspring rate --case
+    paper-numatics` and `--case paper-step-10kN`."""
+    k, kt, rel, f, cpm, load = _rate_figures(
+        r'K = ([\d,]+) N/m, K_tangent = ([\d,]+) N/m \(n = 1\.38, \+([\d.]+) %\), '
+        r'f = ([\d.]+) Hz = ([\d.]+) cpm at the ([\d,]+) N design load')
+    out = airspring('rate', '--case', 'paper-numatics', '--json')
+    assert_printed(k, out['K'], 'K')
+    assert_printed(kt, out['K_tangent'], 'K_tangent')
+    assert_printed(rel, 100.0 * (out['K'] / out['K_tangent'] - 1.0), 'K / K_tangent')
+    assert_printed(f, out['f_hz'], 'f')
+    assert_printed(cpm, out['f_cpm'], 'cpm')
+    assert_printed(load, out['load'], 'load')
+    k, f, cpm = _rate_figures(r'paper-step-10kN`: K = ([\d,]+) N/m, f = ([\d.]+) Hz = ([\d.]+) cpm')
+    out = airspring('rate', '--case', 'paper-step-10kN', '--json')
+    assert_printed(k, out['K'], 'K')
+    assert_printed(f, out['f_hz'], 'f')
+    assert_printed(cpm, out['f_cpm'], 'cpm')
+    rel, = _rate_figures(r'with n = 1\.38 the ½ in difference is ([\d.]+) % above the tangent')
+    spring = bm.make_spring({'gamma': 1.38})
+    assert_printed(rel, 100.0 * (bm.dynamic_rate(spring)['K'] / float(spring.stiffness(0.0))
+                                 - 1.0), 'membrane rate above tangent')
+
+
+def test_drift_check_dynamic_rate_firestone_table():
+    """docs/dynamic-rate.md, the Airmount #22 table's `airspring rate` column."""
+    k, k_lb, load, cpm, hz, chart = _rate_figures(
+        r'\| K \| [^|]+ \| ([\d,]+) N/m = ([\d,.]+) lb/in [^|]*\| \| load at design height \| '
+        r'[^|]+ \| ([\d,]+) N \| \| natural frequency \| [^|]+ \| ([\d.]+) cpm, ([\d.]+) Hz \| '
+        r'\| chart reading \| 106 cpm \| \+([\d.]+) %')
+    out = airspring('rate', '--set', 'model=table', '--set',
+                    f'table={DATA_DIR / "firestone_22_example.csv"}', '--set',
+                    'p0_gauge=528138.4', '--set', 'p_ambient=101352.9', '--json')
+    assert_printed(k, out['K'], 'K')
+    assert_printed(k_lb, out['K_lb_per_in'], 'K [lb/in]')
+    assert_printed(load, out['load'], 'load')
+    assert_printed(cpm, out['f_cpm'], 'cpm')
+    assert_printed(hz, out['f_hz'], 'Hz')
+    assert_printed(chart, 100.0 * (out['f_cpm'] / 106.0 - 1.0), 'against the chart')
