@@ -133,6 +133,11 @@ def test_killed_recorder_is_reported_as_an_incomplete_record(tmp_path):
     series = bag_series(bag)
     assert 10 <= len(series) < 201
     np.testing.assert_array_equal(series.step, np.arange(len(series)))
+    # README: `airspring report` of a bag whose record is incomplete also exits 1.
+    report = subprocess.run([AIRSPRING, 'report', 'bag', '--json'], capture_output=True,
+                            text=True, timeout=120, cwd=tmp_path)
+    assert report.returncode == 1, report.stderr
+    assert json.loads(report.stdout)['complete'] is False
 
 
 def test_ctrl_c_aborts_cleanly(tmp_path):
