@@ -15,3 +15,38 @@ def test_table_file_is_refused_by_run_exactly_as_simulate_refuses_it(tmp_path):
     assert one_line_error(run.stderr) == one_line_error(sim.stderr)
     assert "'abc'" in one_line_error(run.stderr)
     assert sorted(p.name for p in tmp_path.iterdir()) == ['bad.csv']  # no bag, no run directory
+
+
+def test_a_reaction_the_recorder_missed_is_the_force_the_integrators_status_committed(tmp_path):
+    """README, "Crashes": should the recorder discover a restarted node a step or two late, the
+    force of those steps is taken from the integrator's status, which carries the force it
+    committed (the measured stroke of those steps is unknown: NaN)."""
+    import math
+
+    import airspring_ros
+    from airspring_msgs.msg import DisplacementCommand, ReactionMeasurement
+    from airspring_msgs.msg import TestStatus as Status  # not "Test*": pytest would collect it
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    from airspring_core import topology
+    from airspring_integrator.bag import BagWriter, bag_series
+
+    stamps = iter(range(10**18, 10**18 + 1000))
+    with BagWriter(tmp_path / 'bag') as writer:
+        def put(name, msg):
+            type_name = topology.TOPIC_TYPES[name]
+            writer.write('/' + name, type_name, airspring_ros.qos(topology.TOPIC_QOS[name]),
+                         next(stamps), serialize_message(msg))
+        put('test_parameters', String(data='{"dt": 0.001}'))
+        for n in range(5):
+            put('displacement_command', DisplacementCommand(step=n, time=1e-3 * n,
+                                                            stroke=n * 1e-3))
+            if n not in (2, 3):  # the recorder missed the reactions of steps 2 and 3
+                put('reaction', ReactionMeasurement(step=n, stroke=n * 1e-3, force=100.0 * n))
+            put('status', Status(state=Status.STATE_RUNNING, step=n, stroke=n * 1e-3,
+                                 force=100.0 * n + 0.25 * (n in (2, 3))))
+    series = bag_series(tmp_path / 'bag')
+    assert series.step.tolist() == [0, 1, 2, 3, 4]
+    assert series.force.tolist() == [0.0, 100.0, 200.25, 300.25, 400.0]
+    assert [math.isnan(s) for s in series.stroke] == [False, False, True, True, False]
