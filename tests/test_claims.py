@@ -50,3 +50,19 @@ def test_a_reaction_the_recorder_missed_is_the_force_the_integrators_status_comm
     assert series.step.tolist() == [0, 1, 2, 3, 4]
     assert series.force.tolist() == [0.0, 100.0, 200.25, 300.25, 400.0]
     assert [math.isnan(s) for s in series.stroke] == [False, False, True, True, False]
+
+
+def test_live_view_sends_non_finite_floats_as_null():
+    """docs/live-view.md: "Non-finite floats are sent as `null`" (the channels' JSON)."""
+    import json
+    import math
+
+    from airspring_msgs.msg import ReactionMeasurement
+
+    from airspring_integrator.live import to_dict
+
+    msg = ReactionMeasurement(step=7, stroke=math.nan, force=math.inf)
+    text = json.dumps(to_dict(msg), allow_nan=False)  # strict JSON: no NaN/Infinity tokens
+    data = json.loads(text)
+    assert data['step'] == 7 and data['stroke'] is None and data['force'] is None
+    assert to_dict(ReactionMeasurement(step=1, stroke=0.25, force=-3.5))['force'] == -3.5
