@@ -169,3 +169,34 @@ def test_drift_check_dynamic_rate_firestone_table():
     assert_printed(cpm, out['f_cpm'], 'cpm')
     assert_printed(hz, out['f_hz'], 'Hz')
     assert_printed(chart, 100.0 * (out['f_cpm'] / 106.0 - 1.0), 'against the chart')
+
+
+def test_drift_check_safety_shipped_cases_energy_error_peak():
+    """docs/safety.md: "the shipped cases peak at 7.0e-5, paper-fig5-adiabatic" (the energy
+    balance error of `airspring simulate --case` of every shipped case, against the 1e-2
+    default of max_energy_error)."""
+    doc = ' '.join((ROOT / 'docs' / 'safety.md').read_text().split())
+    m = re.search(r'the shipped cases peak at ([\d.e-]+), ([\w-]+)\)', doc)
+    assert m, 'the sentence moved'
+    cases = sorted(p.stem for p in (ROOT / 'src' / 'airspring_integrator' /
+                                    'airspring_integrator' / 'cases').glob('*.yaml'))
+    assert len(cases) == 8
+    peaks = {c: airspring('simulate', '--case', c, '--json')['energy_error_peak'] for c in cases}
+    worst = max(peaks, key=peaks.get)
+    assert worst == m.group(2), peaks
+    assert_printed(m.group(1), peaks[worst], 'largest energy error peak')
+
+
+def test_drift_check_readme_stock_install_pins_are_requirements_txt():
+    """README, stock Jazzy: the `pip install` line pins what requirements.txt pins, and pymodbus's
+    minor version named in the text is that pin's."""
+    m = re.search(r'`pip install ((?:[\w.-]+==[\w.]+ ?)+)`', README)
+    assert m, 'the line moved'
+    pins = dict(p.split('==') for p in m.group(1).split())
+    assert sorted(pins) == ['foxglove-sdk', 'pymodbus', 'rosbags']
+    required = dict(line.split('==') for line in (ROOT / 'requirements.txt').read_text().split()
+                    if '==' in line and not line.startswith('#'))
+    for name, version in pins.items():
+        assert required[name] == version, name
+    minor = '.'.join(pins['pymodbus'].split('.')[:2])
+    assert f'pymodbus {minor} and foxglove-sdk' in ' '.join(README.split())
