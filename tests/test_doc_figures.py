@@ -200,3 +200,76 @@ def test_drift_check_readme_stock_install_pins_are_requirements_txt():
         assert required[name] == version, name
     minor = '.'.join(pins['pymodbus'].split('.')[:2])
     assert f'pymodbus {minor} and foxglove-sdk' in ' '.join(README.split())
+
+
+BELLOWS_DOC = (ROOT / 'docs' / 'bellows-derivation.md').read_text()
+
+
+def _table(doc: str, first_header: str) -> dict:
+    """The markdown table whose header starts with `first_header`: first cell -> other cells."""
+    lines = doc.splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.startswith(f'| {first_header} |'))
+    rows = {}
+    for ln in lines[start + 2:]:
+        if not ln.startswith('|'):
+            break
+        cells = [c.strip() for c in ln.strip().strip('|').split('|')]
+        rows[cells[0].strip('`')] = cells[1:]
+    return rows
+
+
+def _number(cell: str) -> str:
+    """'+0.5423' -> '0.5423', '−1.43 %' -> '-1.43', '6 418' -> '6418', '1.378×10⁷' -> '1.378e7'."""
+    cell = cell.replace('−', '-').replace('+', '').replace(' %', '').replace('\u202f', '')
+    cell = cell.replace('×10⁷', 'e7')
+    return cell.replace(' ', '')
+
+
+def test_drift_check_bellows_geometry_table():
+    """docs/bellows-derivation.md, "Figures for r = 0.05 m, R = 0.2 m": A(0), A(50 mm) and
+    dA/ds(0) of each geometry (the slope by a central difference of `area`)."""
+    rows = _table(BELLOWS_DOC, 'geometry')
+    assert sorted(rows) == ['arc', 'membrane', 'membrane_as_printed', 'membrane_exact']
+    assert (bm.DEFAULTS['meridian_radius'], bm.DEFAULTS['ring_radius']) == (0.05, 0.2)
+    a_membrane = bm.make_spring({'model': 'membrane'}).area(0.0)
+    for model, (a0, a50, slope, rel) in rows.items():
+        spring = bm.make_spring({'model': model})
+        h = 1e-6
+        assert_printed(a0, spring.area(0.0), f'{model} A(0)')
+        assert_printed(a50, spring.area(0.05), f'{model} A(50 mm)')
+        assert_printed(_number(slope), (spring.area(h) - spring.area(-h)) / (2 * h),
+                       f'{model} dA/ds')
+        if rel != '—':
+            assert_printed(_number(rel), 100.0 * (spring.area(0.0) / a_membrane - 1.0),
+                           f'{model} A(0) vs membrane')
+
+
+def test_drift_check_bellows_shell_table():
+    """docs/bellows-derivation.md, section 6: the paper wall's A and D, the shell's bending and
+    membrane stiffness and their ratios to the pneumatic K(0) (adiabatic, isothermal)."""
+    from airspring_core.specimens import shell
+
+    text = ' '.join(BELLOWS_DOC.split())
+    m = re.search(r'A = ([\d.]+)×10⁷ N/m, D = ([\d.]+) N·m', text)
+    assert m, 'the sentence moved'
+    membrane_rigidity, bending_rigidity = shell.laminate_stiffness(shell.PAPER_WALL)
+    assert_printed(m.group(1) + 'e7', membrane_rigidity, 'A')
+    assert_printed(m.group(2), bending_rigidity, 'D')
+    header = next(ln for ln in BELLOWS_DOC.splitlines() if ln.startswith('| part |'))
+    k_ad, k_iso = re.search(r'adiabatic ([\d ]+) \| vs isothermal ([\d ]+) \|', header).groups()
+    k_adiabatic = float(bm.make_spring({}).stiffness(0.0))  # the default gamma, 1.3
+    k_isothermal = float(bm.make_spring({'gamma': 1.0}).stiffness(0.0))
+    assert_printed(_number(k_ad), k_adiabatic, 'pneumatic K(0), adiabatic')
+    assert_printed(_number(k_iso), k_isothermal, 'pneumatic K(0), isothermal')
+    parts = _table(BELLOWS_DOC, 'part')
+    wall = shell.ShellStiffness(0.05, 0.2)
+    k, vs_ad, vs_iso = parts['bending']
+    assert_printed(_number(k), wall.bending_stiffness, 'bending K_shell')
+    assert_printed(_number(vs_ad), 100.0 * wall.bending_stiffness / k_adiabatic, 'bending/ad')
+    assert_printed(_number(vs_iso), 100.0 * wall.bending_stiffness / k_isothermal, 'bending/iso')
+    k, vs_ad, vs_iso = parts['membrane (hoop)']
+    assert_printed(_number(k), wall.membrane_stiffness, 'membrane K_shell')
+    assert_printed(vs_ad.rstrip('×'), wall.membrane_stiffness / k_adiabatic, 'membrane/ad')
+    assert_printed(vs_iso.rstrip('×'), wall.membrane_stiffness / k_isothermal, 'membrane/iso')
+    force = re.search(r'\(([\d.]+) kN at s = 0\.05 m\)', text).group(1)
+    assert_printed(force, wall.membrane_stiffness * 0.05 * 1e-3, 'membrane force at 50 mm')
