@@ -66,3 +66,37 @@ def test_live_view_sends_non_finite_floats_as_null():
     data = json.loads(text)
     assert data['step'] == 7 and data['stroke'] is None and data['force'] is None
     assert to_dict(ReactionMeasurement(step=1, stroke=0.25, force=-3.5))['force'] == -3.5
+
+
+def test_make_says_how_to_install_whichever_tool_is_missing(tmp_path):
+    """README: `make` needs python3.11 with its headers, cmake and a C/C++ compiler, "and says
+    how to install whichever is missing" (its `tools` target, the first thing it runs)."""
+    import pathlib
+    import shutil
+    import subprocess
+    import sys
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+
+    make_bin = shutil.which('make')
+
+    def make(path, python='python3.11'):
+        return subprocess.run([make_bin, '--no-print-directory', '-C', str(root), 'tools',
+                               f'PYTHON={python}'], capture_output=True, text=True, timeout=60,
+                              env={'PATH': path, 'HOME': str(tmp_path)})
+
+    missing = make(str(pathlib.Path(make_bin).parent), python='/nonexistent/python3.11')
+    assert missing.returncode != 0
+    assert 'make: /nonexistent/python3.11 not found. Install Python 3.11' in missing.stderr
+    # Python 3.11 there, cmake not: a PATH that holds only python3.11 (the venv's real one).
+    only = tmp_path / 'bin'
+    only.mkdir()
+    real = pathlib.Path(sys.executable).resolve()
+    assert real.name.startswith('python3.11')
+    (only / 'python3.11').symlink_to(real)
+    no_cmake = make(str(only))
+    if 'Python.h' in no_cmake.stderr:  # an interpreter without headers: that is the message
+        assert 'Install python3.11-dev' in no_cmake.stderr
+    else:
+        assert no_cmake.returncode != 0
+        assert 'make: cmake not found. Install it: apt-get install cmake' in no_cmake.stderr
