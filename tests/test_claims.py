@@ -100,3 +100,25 @@ def test_make_says_how_to_install_whichever_tool_is_missing(tmp_path):
     else:
         assert no_cmake.returncode != 0
         assert 'make: cmake not found. Install it: apt-get install cmake' in no_cmake.stderr
+
+
+def test_a_rig_started_without_auth_file_warns_that_it_obeys_unauthenticated_commands(tmp_path):
+    """docs/safety.md: a node started without `auth_file` does not authenticate, and says so in
+    its log at start (it then obeys any command that passes its limits and sequence checks:
+    tests/test_sim_lifecycle.py drives such a rig)."""
+    import time
+
+    from airspring_core import interlock
+    from airspring_integrator.processes import NodeProcess
+
+    with open(tmp_path / 'rig.log', 'w') as log:
+        proc = NodeProcess('airspring_rig_sim', 'rig', log=log)
+        try:
+            deadline = time.monotonic() + 60.0
+            while time.monotonic() < deadline and 'active' not in (tmp_path / 'rig.log').read_text():
+                time.sleep(0.1)
+        finally:
+            proc.stop()
+    text = (tmp_path / 'rig.log').read_text()
+    assert 'active: serving commands' in text, text
+    assert interlock.UNAUTHENTICATED in ' '.join(text.split()), text
