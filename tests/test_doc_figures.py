@@ -273,3 +273,35 @@ def test_drift_check_bellows_shell_table():
     assert_printed(vs_iso.rstrip('×'), wall.membrane_stiffness / k_isothermal, 'membrane/iso')
     force = re.search(r'\(([\d.]+) kN at s = 0\.05 m\)', text).group(1)
     assert_printed(force, wall.membrane_stiffness * 0.05 * 1e-3, 'membrane force at 50 mm')
+
+
+def test_drift_check_bellows_numatics_table():
+    """docs/bellows-derivation.md, Sec. 7: the shipped table's figures with p0 = 4 bar gauge,
+    n = 1.3, absolute gas law, M = 100 kg, F = 1500 N; the undamped peak from the energy balance
+    of the text, integral_0^u (F(x) - F(0)) dx = F u (not from `simulate`)."""
+    import numpy as np
+    from scipy.optimize import brentq
+
+    from airspring_core.experiment import Experiment
+
+    p = config.test_parameters('paper-numatics')
+    assert (p['p0_gauge'], p['gamma'], p['mass'], p['force']) == (4e5, 1.3, 100.0, 1500.0)
+    assert p['p_ambient'] > 0  # the absolute gas law
+    spring = Experiment(p).spring
+    f0 = float(spring.force(0.0))
+
+    def work(u):
+        x = np.linspace(0.0, u, 4001)
+        return np.trapezoid(np.array([float(spring.force(v)) for v in x]) - f0, x) - p['force'] * u
+    u = brentq(work, 1e-3, 0.05, xtol=1e-12)
+    k0, ku = float(spring.stiffness(0.0)), float(spring.stiffness(u))
+    kmean = 0.5 * (k0 + ku)
+    figures = [k0, 1e3 * u, ku, kmean, (float(spring.force(u)) - f0) / u, float(spring.force(u)) - f0,
+               2.0 * np.pi * np.sqrt(p['mass'] / kmean), 1e3 * 2.0 * p['force'] / kmean]
+    header = next(i for i, ln in enumerate(BELLOWS_DOC.splitlines()) if ln.startswith('| K(0) |'))
+    row = BELLOWS_DOC.splitlines()[header + 2]
+    cells = [c.strip() for c in row.strip().strip('|').split('|')]
+    assert len(cells) == len(figures) == 8
+    for cell, value in zip(cells, figures):
+        number = re.match(r'[\d ]+(?:\.\d+)?', cell).group(0).strip()
+        assert_printed(_number(number), value, cell)
