@@ -305,3 +305,25 @@ def test_drift_check_bellows_numatics_table():
     for cell, value in zip(cells, figures):
         number = re.match(r'[\d ]+(?:\.\d+)?', cell).group(0).strip()
         assert_printed(_number(number), value, cell)
+
+
+def test_drift_check_claims_md_names_tests_that_exist():
+    """docs/claims.md: every test file and test function it names exists (a `::name` without a
+    file belongs to the file named before it)."""
+    text = (ROOT / 'docs' / 'claims.md').read_text()
+    current = None
+    named = 0
+    for token in re.findall(r'`([^`]+)`', text):
+        path, _, name = token.partition('::')
+        if path:
+            if not re.fullmatch(r'(tests|src/[\w]+/test)/test_\w+\.py', path):
+                continue
+            current = ROOT / path
+            assert current.is_file(), path
+        elif current is None:
+            continue
+        if name:
+            function = name.split('[')[0]
+            assert re.search(rf'^def {function}\(', current.read_text(), re.M), token
+            named += 1
+    assert named >= 40
