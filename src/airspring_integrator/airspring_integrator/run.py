@@ -94,6 +94,26 @@ def specimen_nodes(params: dict, backend: str, resume_pressures=None) -> list:
     return out
 
 
+def composed_specimen_nodes(nodes: list) -> list:
+    """`specimen_nodes` of a test of several specimens with `--compose`: the simulated rig,
+    bellows and pressure controller of each corner in one process (`topology.RIG_SIDE_COMPOSED`,
+    labelled 'fl/rig_side'), in the corner's namespace with its parameters. The corners' processes
+    run side by side, so the n rigs' steps are in flight at once; a corner of another backend
+    keeps its separate processes."""
+    pkg, exe = topology.RIG_SIDE_COMPOSED['sim']
+    sim = {(p, e) for p, e, _ in topology.BACKENDS['sim']}
+    out, done = [], set()
+    for p, e, label, args in nodes:
+        corner = label.split('/')[0]
+        members = [(n[0], n[1]) for n in nodes if n[2].split('/')[0] == corner]
+        if set(members) != sim:
+            out.append((p, e, label, args))
+        elif corner not in done:
+            done.add(corner)
+            out.append((pkg, exe, topology.specimen_node(corner, 'rig_side'), args))
+    return out
+
+
 def replay_table(source_bag, path: pathlib.Path) -> pathlib.Path:
     """Write the force and pressure recorded at each commanded stroke of `source_bag`."""
     import csv
@@ -526,14 +546,12 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
     names = ['recorder'] + [label for _, _, label, _ in nodes]
     specimens = sorted({label.split('/')[0] for _, _, label, _ in nodes if '/' in label},
                        key=[label.split('/')[0] for _, _, label, _ in nodes].index)
-    if compose and specimens:
-        raise PreflightError(f'--compose runs one specimen in one process; this test has '
-                             f'{len(specimens)} ({", ".join(specimens)})')
-    # With --compose the integrator's process holds the rig-side nodes too (the same nodes).
-    integrator_exe = topology.COMPOSED[backend] if compose else ('airspring_integrator',
-                                                                  'integrator')
+    # With --compose the integrator's process holds the rig-side nodes too (the same nodes);
+    # with several specimens each simulated corner's nodes share one process of their own.
+    integrator_exe = topology.COMPOSED[backend] if compose and not specimens else \
+        ('airspring_integrator', 'integrator')
     if compose:
-        nodes = []
+        nodes = composed_specimen_nodes(nodes) if specimens else []
     procs = []
     logs = []
     monitor = None
