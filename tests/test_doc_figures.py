@@ -327,3 +327,64 @@ def test_drift_check_claims_md_names_tests_that_exist():
             assert re.search(rf'^def {function}\(', current.read_text(), re.M), token
             named += 1
     assert named >= 40
+
+
+REPRO_DOC = ' '.join((ROOT / 'docs' / 'paper-reproduction.md').read_text().split())
+
+
+def _repro(pattern: str) -> tuple:
+    m = re.search(pattern, REPRO_DOC)
+    assert m, f'the sentence moved: {pattern}'
+    return tuple(g.replace(',', '') for g in m.groups())
+
+
+def test_drift_check_paper_reproduction_prose_figures():
+    """docs/paper-reproduction.md: the prose figures that are not a row of its tables (those rows
+    have test_reproduction.py's drift checks): Sec. 2's volume and force ratios, Sec. 3's Eq. 12
+    terms, energy balance at the peak and tangent at the paper's Umax, Sec. 5's two periods."""
+    import math
+
+    import numpy as np
+
+    from airspring_core.experiment import Experiment
+
+    n14, = _repro(r'n = 1\.4 would give ([\d.]+)\)')
+    assert_printed(n14, 2.0 ** 1.4, '2^1.4')
+    frac, frac_fig5 = _repro(r'at s = 50 mm the volume is still ([\d.]+) % of V0 \(([\d.]+) % with '
+                             r'V0 = 22\.44 L\)')
+    default = bm.make_spring({})
+    assert_printed(frac, 100.0 * default.volume(0.05) / default.volume(0.0), 'volume at 50 mm')
+    iso = Experiment(config.test_parameters('paper-fig5-isothermal')).spring
+    adi = Experiment(config.test_parameters('paper-fig5-adiabatic')).spring
+    assert iso.volume(0.0) == pytest.approx(0.02244, abs=5e-6)
+    assert_printed(frac_fig5, 100.0 * iso.volume(0.05) / iso.volume(0.0), 'Fig. 5 volume at 50 mm')
+    f_iso, f_adi = _repro(r'the forces rise more \(([\d.]+)× and ([\d.]+)×\)')
+    assert_printed(f_iso, iso.force(0.05) / iso.force(0.0), 'isothermal force ratio')
+    assert_printed(f_adi, adi.force(0.05) / adi.force(0.0), 'adiabatic force ratio')
+
+    p = config.test_parameters('paper-step-10kN')
+    exp = Experiment(p)
+    spring = exp.spring
+    first, gas = _repro(r'= P dA/ds = \+([\d,]+) N/m has the right sign after all, and the gas '
+                        r'term is P A\(0\)²/V0 = ([\d,]+) N/m with V0 = 36\.05 L')
+    h = 1e-7
+    assert_printed(first, p['p0_gauge'] * (spring.area(h) - spring.area(-h)) / (2 * h), 'P dA/ds')
+    assert_printed(gas, p['p0_gauge'] * spring.area(0.0) ** 2 / spring.volume(0.0), 'gas term')
+    u_text, work, fu = _repro(r'the integral at u = ([\d.]+) mm is ([\d.]+) J against F u = '
+                              r'([\d.]+) J')
+    u = float(exp.simulate().u.max())
+    assert_printed(u_text, 1e3 * u, 'peak stroke')
+    x = np.linspace(0.0, u, 4001)
+    f0 = float(spring.force(0.0))
+    assert_printed(work, np.trapezoid(np.array([float(spring.force(v)) for v in x]) - f0, x),
+                   'work at the peak')
+    assert_printed(fu, p['force'] * u, 'F u')
+    k_umax, = _repro(r'at u = 60\.1 mm the same spring has K = ([\d,]+) N/m')
+    assert_printed(k_umax, float(spring.stiffness(0.0601)), 'K at 60.1 mm')
+
+    t_166, = _repro(r'2π√\(100/166,667\) = ([\d.]+) s')
+    assert_printed(t_166, 2.0 * math.pi * math.sqrt(100.0 / 166_667.0), 'T at 166,667 N/m')
+    k0, t_k0 = _repro(r'2π√\(100/([\d,]+)\) = ([\d.]+) s\. That suggests')
+    numatics = Experiment(config.test_parameters('paper-numatics')).spring
+    assert_printed(k0, float(numatics.stiffness(0.0)), 'Numatics K(0)')
+    assert_printed(t_k0, 2.0 * math.pi * math.sqrt(100.0 / float(k0)), 'T at K(0)')
