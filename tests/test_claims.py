@@ -122,3 +122,52 @@ def test_a_rig_started_without_auth_file_warns_that_it_obeys_unauthenticated_com
     text = (tmp_path / 'rig.log').read_text()
     assert 'active: serving commands' in text, text
     assert interlock.UNAUTHENTICATED in ' '.join(text.split()), text
+
+
+def test_a_rig_that_keeps_crashing_is_restarted_three_times_then_the_test_aborts(tmp_path):
+    """README, "Crashes": `airspring run` restarts a dead rig-side node up to 3 times; a fourth
+    crash ends the run with exit 1 and that reason."""
+    import json
+    import os
+    import signal
+    import subprocess
+    import time
+
+    from test_recovery import AIRSPRING, children, cmdline, wait_for_progress
+
+    run = subprocess.Popen([AIRSPRING, 'run', '--case', 'paper-step-10kN', '--set', 'delay=0.05',
+                            '--set', 'step_timeout=1', '--bag', 'bag', '--json'], cwd=tmp_path,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    try:
+        wait_for_progress(run, 10)
+        killed = set()
+        for crash in range(4):
+            deadline = time.monotonic() + 60.0
+            rig = []
+            while not rig and time.monotonic() < deadline:
+                rig = [p for p in children(run.pid) if '/lib/airspring_rig_sim/rig ' in cmdline(p)
+                       and p not in killed]
+                time.sleep(0.05)
+            assert rig, f'no rig to kill at crash {crash + 1}'
+            os.kill(rig[0], signal.SIGKILL)
+            killed.add(rig[0])
+            if crash < 3:
+                for line in run.stderr:
+                    lines.append(line)
+                    if f'restarting it ({crash + 1}/3)' in line:
+                        break
+        stdout, rest = run.communicate(timeout=180)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait()
+    stderr = ''.join(lines) + rest
+    assert run.returncode == 1, stderr
+    for n in (1, 2, 3):
+        assert f'rig exited with code -9; restarting it ({n}/3)' in stderr
+    assert 'restarting it (4/3)' not in stderr
+    assert 'rig exited with code -9 again after 3 restarts' in stderr, stderr
+    assert 'Traceback' not in stderr
+    if stdout.strip():
+        assert json.loads(stdout)['final_state'] != 'DONE'
