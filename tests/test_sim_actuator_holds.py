@@ -22,7 +22,7 @@ from graphs import graph
 from rostest import ros_node, spin_until
 
 CASE = 'paper-step-10kN'
-ABORT_STEP = 60  # the operator's abort: after this step (the stroke is ~40 mm near there)
+ABORT_STEP = 60  # the operator's abort: the test pauses after this step (stroke ~40 mm)
 
 SCENARIOS = {
     # limit: the stroke passes 30 mm near step 10; the over-limit command is never sent.
@@ -31,8 +31,9 @@ SCENARIOS = {
     # after step_timeout (the command re-sent), aborted after abort_timeout (long enough for a
     # loaded machine's start, which the watchdog also times).
     'watchdog': {'delay': 0.01, 'step_timeout': 2.0, 'abort_timeout': 10.0},
-    # operator: abort_test while running.
-    'operator': {'delay': 0.01},
+    # operator: abort_test, once the test has paused at ABORT_STEP (a running test could end
+    # before the service call lands, and the integrator's process with it).
+    'operator': {'pause_at_step': ABORT_STEP},
 }
 
 
@@ -42,7 +43,9 @@ def _drive(scenario, procs, node, executor, status):
         assert spin_until(executor, lambda: running() and status[-1].step >= 50, 120.0)
         procs['bellows'].kill()
     elif scenario == 'operator':
-        assert spin_until(executor, lambda: running() and status[-1].step >= ABORT_STEP, 120.0)
+        assert spin_until(executor, lambda: status and status[-1].state
+                          == TestStatus.STATE_PAUSED, 120.0)
+        assert status[-1].step == ABORT_STEP
         client = node.create_client(Trigger, 'abort_test')
         assert client.wait_for_service(timeout_sec=20.0)
         future = client.call_async(Trigger.Request())
@@ -93,4 +96,4 @@ def test_sim_actuator_is_never_driven_back_to_zero(tmp_path, scenario):
     if scenario == 'watchdog':
         assert 'watchdog' in final.reason or 'no measurement' in final.reason, final.reason
     if scenario == 'operator':
-        assert last >= ABORT_STEP
+        assert ABORT_STEP <= last <= ABORT_STEP + 1  # paused: nothing further commanded
