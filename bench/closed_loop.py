@@ -29,7 +29,10 @@ Its figure is computed the same way: steps / (time of the last command - time of
 Specimens (`--specimens 4`): bench/specimens.py's one-corner graph (the quarter car) and its
 four-corner graph (the full car, four rigs, bellows and pressure controllers under one
 integrator), `--specimens-steps` steps each on the bump road: specimens1_steps_per_s,
-specimens4_steps_per_s and their ratio specimens4_over_1.
+specimens4_steps_per_s and their ratio specimens4_over_1; and the same two with `--compose`
+(each corner's rig, bellows and pressure controller in one process, the corners' processes side
+by side): specimens1_composed_steps_per_s, specimens4_composed_steps_per_s and
+specimens4_composed_over_1.
 
 Limit: the physical limit of this layout, a bare rclpy ping-pong between two processes
 (`--role ping` / `--role pong`): one DisplacementCommand out, one ReactionMeasurement back per
@@ -431,14 +434,17 @@ def run_limit(steps: int, workdir: pathlib.Path, timeout: float = 600.0) -> dict
 
 KINDS = ('graph', 'composed', 'baseline', 'limit', 'hw', 'hw_composed')
 # With --specimens 4: the one-corner and the four-corner graph of bench/specimens.py.
-SPECIMEN_KINDS = ('specimens1', 'specimens4')
+# `_composed`: the same with `--compose` (each corner's rig side in one process of its own).
+SPECIMEN_KINDS = ('specimens1', 'specimens4', 'specimens1_composed', 'specimens4_composed')
 KEYS = {'graph': 'graph_steps_per_s', 'composed': 'composed_steps_per_s',
         'baseline': 'baseline_steps_per_s', 'limit': 'limit_round_trips_per_s',
         'hw': 'hw_steps_per_s', 'hw_composed': 'hw_composed_steps_per_s',
-        'specimens1': 'specimens1_steps_per_s', 'specimens4': 'specimens4_steps_per_s'}
+        'specimens1': 'specimens1_steps_per_s', 'specimens4': 'specimens4_steps_per_s',
+        'specimens1_composed': 'specimens1_composed_steps_per_s',
+        'specimens4_composed': 'specimens4_composed_steps_per_s'}
 UNITS = {'graph': 'steps/s', 'composed': 'steps/s', 'baseline': 'steps/s', 'limit': 'rt/s',
-         'hw': 'steps/s', 'hw_composed': 'steps/s', 'specimens1': 'steps/s',
-         'specimens4': 'steps/s'}
+         'hw': 'steps/s', 'hw_composed': 'steps/s'}
+UNITS.update({k: 'steps/s' for k in SPECIMEN_KINDS})
 HW_CASE = 'paper-step-10kN'  # the case of tests/test_hw_bridge.py, strokes within the device
 
 
@@ -525,13 +531,13 @@ def run_graph(steps: int, dt: float, damping: float, workdir: pathlib.Path,
     return summary
 
 
-def run_specimens(n: int, steps: int, workdir: pathlib.Path) -> float:
+def run_specimens(n: int, steps: int, workdir: pathlib.Path, compose: bool = False) -> float:
     """One `airspring run` of bench/specimens.py's graph of `n` specimens (1: the quarter
     car's one corner, 4: the full car's four), `steps` steps; its summary's steps/s."""
     import specimens
     workdir.mkdir(parents=True, exist_ok=True)
     case = specimens.CASES['one_corner' if n == 1 else 'four_corner']
-    return specimens.steps_per_second(case, steps, str(workdir))
+    return specimens.steps_per_second(case, steps, str(workdir), compose)
 
 
 def spread(values):
@@ -600,8 +606,9 @@ def main(argv=None) -> int:
                 rates[kind].append(float(b['steps_per_second']))
                 note = f'{b["steps"]} steps, {b["resent"]} re-sends'
             elif kind in SPECIMEN_KINDS:
-                n = 1 if kind == 'specimens1' else args.specimens
-                rates[kind].append(run_specimens(n, args.specimens_steps, work / f'{kind}-{i}'))
+                n = 1 if kind.startswith('specimens1') else args.specimens
+                rates[kind].append(run_specimens(n, args.specimens_steps, work / f'{kind}-{i}',
+                                                 compose=kind.endswith('_composed')))
                 note = f'{args.specimens_steps} steps, {n} specimen{"s" if n > 1 else ""}'
             elif kind == 'limit':
                 b = run_limit(args.steps, work / f'limit-{i}')
@@ -652,6 +659,11 @@ def main(argv=None) -> int:
         out['specimens4_over_1'] = (out['specimens4_steps_per_s']
                                     / out['specimens1_steps_per_s'])
         print(f'specimens 4/1: {out["specimens4_over_1"]:.2f} (goal >= 0.5)')
+    if rates.get('specimens1_composed') and rates.get('specimens4_composed'):
+        out['specimens4_composed_over_1'] = (out['specimens4_composed_steps_per_s']
+                                             / out['specimens1_composed_steps_per_s'])
+        print(f'specimens 4/1, composed corners: {out["specimens4_composed_over_1"]:.2f} '
+              '(goal >= 0.5)')
     out['loadavg_end'] = os.getloadavg()
     print(json.dumps(out))
     return 0

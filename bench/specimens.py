@@ -24,11 +24,13 @@ import tempfile
 CASES = {'one_corner': 'quarter-car-iso8608-C', 'four_corner': 'full-car-bump'}
 
 
-def steps_per_second(case: str, steps: int, cwd: str) -> float:
-    """One `airspring run` of `case` for `steps` steps of 1 ms; its summary's steps/s."""
+def steps_per_second(case: str, steps: int, cwd: str, compose: bool = False) -> float:
+    """One `airspring run` of `case` for `steps` steps of 1 ms (`--compose` with `compose`);
+    its summary's steps/s."""
     out = subprocess.run(['airspring', 'run', '--case', case, '--set', f'duration={steps / 1000}',
                           '--set', 'road=bump', '--set', 'bump_start=3.2', '--bag',
-                          os.path.join(cwd, f'{case}-bag'), '--json'],
+                          os.path.join(cwd, f'{case}-bag'), '--json']
+                         + (['--compose'] if compose else []),
                          capture_output=True, text=True, timeout=600, cwd=cwd)
     if out.returncode != 0:
         raise SystemExit(f'airspring run --case {case} failed: {out.stderr.strip()[-500:]}')

@@ -29,7 +29,6 @@ from dataclasses import dataclass
 from typing import Callable, Mapping, Optional, Tuple
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from airspring_core.validation import finite as number, non_negative, positive
 
@@ -122,6 +121,7 @@ def iso8608_track(road_class: str, seed, length: float, n_min: float, n_max: flo
     # h(x_m) = sum_i A_i cos(2 pi n_i x_m + phi_i) = irfft(c) with c_i = A_i e^{j phi_i} N / 2
     h = np.fft.irfft(amplitude * np.exp(1j * phase) * n_grid / 2.0, n_grid)
     x = np.arange(n_grid + 1) * dx
+    from scipy.interpolate import CubicSpline  # here: scipy costs a node ~1 s to import
     spline = CubicSpline(x, np.append(h, h[0]), bc_type='periodic')
     slope = spline.derivative()
 
@@ -183,6 +183,7 @@ def read_profile(path: str) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _spline_track(x, h):
+    from scipy.interpolate import CubicSpline
     spline = CubicSpline(x, h)
     slope = spline.derivative()
     return lambda xs: (spline(xs), slope(xs))

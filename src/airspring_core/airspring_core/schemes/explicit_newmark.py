@@ -13,7 +13,6 @@ loop hold the test before it does.
 from typing import Optional
 
 import numpy as np
-from scipy.linalg import eigh
 
 from airspring_core.schemes import SchemeState, register
 from airspring_core.schemes.alpha_os import (_vector, check_dt, forces, initial_acceleration,
@@ -74,6 +73,7 @@ class ExplicitNewmark:
         """Highest natural frequency [rad/s] of (M, K + L^T diag(tangent) L)."""
         s = self.structure
         stiffness = s.stiffness + s.coupling.T @ np.diag(np.asarray(tangent, float)) @ s.coupling
+        from scipy.linalg import eigh  # here: scipy costs a node ~1 s to import
         return float(np.sqrt(max(eigh(stiffness, s.mass, eigvals_only=True)[-1], 0.0)))
 
     @property

@@ -20,7 +20,6 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
-from scipy.integrate import quad
 
 from airspring_core import validation as _checks
 
@@ -122,6 +121,7 @@ class ShellStiffness:
 
         opts = dict(epsabs=0.0, epsrel=1e-12, limit=200)
         # U = (c_m + c_b) a^2 / 2 ; in stroke s = 2 a: K = (c_m + c_b) / 4.
+        from scipy.integrate import quad  # here: scipy costs a node ~1 s to import
         c_m = self.membrane_rigidity * quad(membrane, 0.0, math.pi, **opts)[0]
         c_b = self.bending_rigidity * quad(bending, 0.0, math.pi, **opts)[0]
         self.membrane_stiffness = 0.25 * c_m  # [N/m]

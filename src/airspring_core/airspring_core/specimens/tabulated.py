@@ -9,7 +9,6 @@ import csv
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from airspring_core import validation as _checks
 
@@ -55,6 +54,7 @@ class TabulatedBellows:
             i = int(np.argmax(np.diff(vol) >= 0.0))
             raise ValueError(f'volume table must decrease with compression stroke, got '
                              f'{vol[i + 1]} m^3 at {s[i + 1]} m after {vol[i]} m^3')
+        from scipy.interpolate import PchipInterpolator  # here: scipy costs a node ~1 s to import
         self._volume = PchipInterpolator(s, vol, extrapolate=False)
         self._dvolume = self._volume.derivative()
         if area is None:
