@@ -406,7 +406,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--compose', action='store_true',
                    help='sim and hw backends: run the integrator and the rig-side nodes in one '
                         'process (one executor; the recorder apart; everything still recorded); '
-                        'default: one process per node')
+                        'a vehicle: each simulated corner\'s rig, bellows and pressure controller '
+                        'in one process of its own; default: one process per node')
     p.add_argument('--resume', metavar='BAG', help='continue an interrupted test from the last '
                    'committed step of its bag, with the parameters recorded there')
     p.add_argument('--json', action='store_true', help='print the summary as JSON')
