@@ -424,6 +424,8 @@ class LinearSpring:
 
     def pressure_gauge(self, stroke):
         """No gas: 0 Pa gauge at every compression stroke [m]."""
+        if type(stroke) is float and math.isfinite(stroke):
+            return 0.0  # the nodes' per-step scalar: _zero's value without numpy
         return self._zero(stroke)
 
     def volume(self, stroke):
@@ -436,6 +438,11 @@ class LinearSpring:
 
     def force_at_pressure(self, stroke, p_gauge):
         """Force k s [N]; the pressure [Pa] has no effect on a linear spring."""
+        if type(stroke) is float and type(p_gauge) is float and math.isfinite(stroke) and \
+                math.isfinite(p_gauge):
+            # The nodes' per-step scalars: the array path's arithmetic (k s + 0.0) without
+            # numpy, bit for bit (test_spring_interface); anything else is checked below.
+            return self.k * stroke + 0.0
         s, scalar = self._s(stroke)
         p = _checks.pressure_array(p_gauge, math.inf)  # any finite gauge value is accepted
         return _checks.out(self.k * s + np.zeros_like(p), scalar and p.ndim == 0)

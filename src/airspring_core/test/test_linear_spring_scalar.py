@@ -1,0 +1,53 @@
+"""The linear spring's scalar path (the bellows node's and the loop's per-step floats, no numpy)
+gives the array path's results bit for bit, and refuses what the array path refuses with the
+same words."""
+
+import math
+import struct
+
+import numpy as np
+import pytest
+
+from airspring_core.specimens import bellows as bm
+
+STROKES = (0.0, -0.0, 1e-300, -1e-300, 5e-324, 0.0123456789, -0.0421, 0.5, 1e300, -1e300)
+PRESSURES = (0.0, -0.0, 2.0e5, -9.9e4, 1e-300, 3.3e7, -1e300)
+
+
+def _bits(x: float) -> bytes:
+    return struct.pack('<d', x)
+
+
+@pytest.mark.parametrize('k', [31200.0, 40000.0, 1.0, 7.77e5])
+def test_force_at_pressure_scalar_equals_the_array_path_bit_for_bit(k):
+    spring = bm.LinearSpring(k)
+    for s in STROKES:
+        for p in PRESSURES:
+            fast = spring.force_at_pressure(s, p)
+            array = spring.force_at_pressure(np.array([s]), np.array(p))[0]  # numpy path
+            zero_d = spring.force_at_pressure(np.float64(s), np.float64(p))  # numpy path too
+            assert type(fast) is float
+            assert _bits(fast) == _bits(float(array)) == _bits(zero_d), (s, p)
+            assert fast == k * s  # the physics: F = k s, the pressure has no effect
+
+
+def test_pressure_gauge_scalar_equals_the_array_path():
+    spring = bm.LinearSpring(31200.0)
+    for s in STROKES:
+        fast = spring.pressure_gauge(s)
+        assert type(fast) is float
+        assert _bits(fast) == _bits(spring.pressure_gauge(np.float64(s))) == _bits(0.0)
+
+
+@pytest.mark.parametrize('bad', [math.nan, math.inf, -math.inf])
+def test_non_finite_scalars_are_refused_as_before(bad):
+    spring = bm.LinearSpring(31200.0)
+    for args, word in (((bad, 2.0e5), 'stroke'), ((0.01, bad), 'p_gauge')):
+        with pytest.raises(ValueError) as fast:
+            spring.force_at_pressure(*args)
+        with pytest.raises(ValueError) as array:
+            spring.force_at_pressure(*(np.float64(a) for a in args))
+        assert str(fast.value) == str(array.value)
+        assert str(fast.value).startswith(f'{word} must be finite, got {bad}')
+    with pytest.raises(ValueError, match=f'stroke must be finite, got {bad} m'):
+        spring.pressure_gauge(bad)
