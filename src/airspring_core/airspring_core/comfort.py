@@ -112,9 +112,20 @@ class EnergyBalance:
         and specimen forces (k,) [N]
     """
 
+    scalar_path = True  # (False: numpy for one DOF too, the reference of the scalar path)
+
     def __init__(self, structure, t0, u0, v0, r0, static: Optional[Sequence[float]] = None):
         self.structure = structure
         self._static = None if static is None else np.asarray(static, dtype=float)
+        # One DOF and one specimen (the SDOF of the lockstep loop, every step): the same
+        # arithmetic on floats, bit for bit (test_energy_scalar_path), without numpy's cost
+        # on 1 x 1 arrays.
+        self._one = None
+        if self.scalar_path and structure.n_dofs == 1 and structure.n_specimens == 1:
+            self._one = tuple(float(np.asarray(x)[0, 0]) for x in (
+                structure.mass, structure.damping, structure.stiffness, structure.coupling))
+            if self._static is not None:
+                self._one += (float(self._static.reshape(1)[0]),)
         self._t, self._u, self._v, self._f, self._r = self._row(t0, u0, v0, r0)
         self._e0 = self._stored(self._u, self._v)
         self.w_in = self.dissipated = self.w_r = self.scale = 0.0
@@ -123,6 +134,8 @@ class EnergyBalance:
     def _row(self, t, u, v, r):
         s = self.structure
         f = s.force(t)
+        if self._one is not None:
+            return self._row_one(t, u, v, f, r)
         r = np.asarray(r, dtype=float).reshape(s.n_specimens)
         if self._static is not None:
             f = f - s.coupling.T @ self._static
@@ -130,7 +143,20 @@ class EnergyBalance:
         return (float(t), np.asarray(u, float).reshape(s.n_dofs),
                 np.asarray(v, float).reshape(s.n_dofs), f, r)
 
+    def _row_one(self, t, u, v, f, r):
+        """_row of a 1-DOF, 1-specimen structure in floats. A product summed by numpy (@, sum)
+        starts from +0.0, hence the `0.0 +` (it turns a -0.0 into 0.0, as numpy does)."""
+        f, r = float(f[0]), _one_float(r)
+        if self._static is not None:
+            static = self._one[4]
+            f = f - (0.0 + self._one[3] * static)
+            r = r - static
+        return float(t), _one_float(u), _one_float(v), f, r
+
     def _stored(self, u, v) -> float:
+        if self._one is not None:
+            m, _, k, _ = self._one[:4]
+            return 0.5 * (0.0 + (0.0 + v * m) * v) + 0.5 * (0.0 + (0.0 + u * k) * u)
         s = self.structure
         return 0.5 * float(v @ s.mass @ v) + 0.5 * float(u @ s.stiffness @ u)
 
@@ -138,15 +164,32 @@ class EnergyBalance:
         """Take the committed step at time t [s] (u, v (n,), r (k,)); returns its error [1]."""
         s = self.structure
         t, u, v, f, r = self._row(t, u, v, r)
+        if self._one is not None:
+            _, c, _, coupling = self._one[:4]
+            du = u - self._u
+            self.w_in += 0.0 + 0.5 * (f + self._f) * du
+            self.dissipated += 0.0 + du * (0.0 + c * (0.5 * (v + self._v)))
+            self.w_r += 0.0 + 0.5 * (r + self._r) * (0.0 + coupling * du)
+            return self._close(t, u, v, f, r)
         du = u - self._u
         self.w_in += float(np.sum(0.5 * (f + self._f) * du))
         self.dissipated += float(np.sum(du * (s.damping @ (0.5 * (v + self._v)))))
         self.w_r += float(np.sum(0.5 * (r + self._r) * (s.coupling @ du)))
+        return self._close(t, u, v, f, r)
+
+    def _close(self, t, u, v, f, r) -> float:
         residual = self.w_in - (self._stored(u, v) - self._e0) - self.dissipated - self.w_r
         self.scale = max(self.scale, abs(self.w_in))
         self.error = residual / self.scale if self.scale > 0.0 else 0.0
         self._t, self._u, self._v, self._f, self._r = t, u, v, f, r
         return self.error
+
+
+def _one_float(x) -> float:
+    """The one value of a 1-element array or sequence; the array path's reshape error else."""
+    if type(x) is np.ndarray and x.shape == (1,) and x.dtype == np.float64:
+        return float(x[0])
+    return float(np.asarray(x, dtype=float).reshape(1)[0])
 
 
 def energy_balance(structure, run, static: Optional[Sequence[float]] = None) -> np.ndarray:

@@ -54,7 +54,9 @@ def finite_array(name: str, value, unit: str = '', shape=None) -> np.ndarray:
         raise ValueError(
             f'{name} must be finite, got {float(x.flat[i])!r}{_unit(unit)} (element {i})')
     if shape is not None:
-        x = np.broadcast_to(x, shape).astype(float)
+        # Already of that shape (the loop's (k,) forces every step): the same copy, without
+        # broadcast_to's cost.
+        x = x.astype(float) if x.shape == shape else np.broadcast_to(x, shape).astype(float)
     return x
 
 
