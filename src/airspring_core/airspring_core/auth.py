@@ -19,6 +19,8 @@ import stat
 import struct
 from dataclasses import dataclass
 
+import numpy as np
+
 TAG_SIZE = 32  # bytes of an HMAC-SHA256 tag
 SECRET_SIZE = 32  # bytes of a test's secret
 
@@ -116,6 +118,8 @@ def canonical_bytes(type_name: str, test_id: str, msg) -> bytes:
 
 def tag_bytes(tag) -> bytes:
     """A message's tag field (bytes, list or numpy uint8 array) as bytes."""
+    if isinstance(tag, np.ndarray) and tag.dtype == np.uint8 and tag.ndim == 1:
+        return tag.tobytes()  # (a received message's field: the same bytes, at once)
     return bytes(bytearray(int(b) & 0xFF for b in tag))
 
 
@@ -137,7 +141,8 @@ class Signer:
     def sign(self, type_name: str, msg):
         """Set `msg.test_id` and `msg.tag`; returns msg."""
         msg.test_id = self.test_id
-        msg.tag = list(self.tag(type_name, msg))
+        # The field's own type (rclpy's and rosbags' uint8[32]): no per-element conversion.
+        msg.tag = np.frombuffer(self.tag(type_name, msg), dtype=np.uint8).copy()
         return msg
 
     def check(self, type_name: str, msg) -> str:
