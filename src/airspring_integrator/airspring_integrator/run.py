@@ -232,6 +232,16 @@ def check_space(bag_path: pathlib.Path, n_steps: int) -> None:
                              f'{BAG_BYTES_PER_STEP} bytes/step + {BAG_OVERHEAD_BYTES} bytes)')
 
 
+def _events_executor(context):
+    """rclpy's events executor on `context` (the single-threaded one on an rclpy without it)."""
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:  # pragma: no cover - older rclpy
+        import rclpy.executors
+        return rclpy.executors.SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
 class _Monitor:
     """An rclpy node in this process: watches status, calls abort on Ctrl-C."""
 
@@ -247,7 +257,9 @@ class _Monitor:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
         self.node = rclpy.create_node('airspring_run', context=self.context)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        # The events executor: a status every step wakes this process, and the single-threaded
+        # executor rebuilt its wait set for each one (most of this process's CPU per step).
+        self.executor = _events_executor(self.context)
         self.executor.add_node(self.node)
         self.last = None
         self._progress = progress
