@@ -20,6 +20,7 @@ everything, and nothing that reads a command topic (report, replay, resume) ever
 import importlib
 import json
 import sqlite3
+import time
 
 from airspring_core import auth
 from rcl_interfaces.msg import ParameterDescriptor
@@ -30,6 +31,7 @@ from std_msgs.msg import Int64, String
 
 from airspring_integrator.bag import (KEY_SOFTWARE_VERSION, KEY_TEST_PARAMETERS, STORAGES,
                                       BagWriter, copy_committed)
+from airspring_integrator.status_bytes import state_and_step
 from airspring_core import topology
 from airspring_core.topology import (DISPLACEMENT_COMMAND, EXIT_ABORTED, PRESSURE_SETPOINT,
                                      RECORDER_COMMITTED, RECORDER_MATCHED, STATUS,
@@ -118,6 +120,7 @@ class Recorder(Node):
         if storage == 'mcap':
             self.get_logger().warn('mcap bags are readable only if the recorder is closed '
                                    'cleanly; use storage sqlite3 to survive a crash')
+        self._clock = self.get_clock()
         self.failed = None  # the write error that stopped recording, if any
         self.exit_code = 0
         self._committed_pub = self.create_publisher(Int64, RECORDER_COMMITTED, PARAMETERS_QOS)
@@ -159,8 +162,7 @@ class Recorder(Node):
                 where = topic + REJECTED_SUFFIX
                 self.rejected += 1
             try:
-                self.writer.write(where, type_name, qos, self.get_clock().now().nanoseconds,
-                                  data)
+                self.writer.write(where, type_name, qos, self._now_ns(), data)
                 if is_parameters:
                     self._store_parameters(data)
                 if commit_now:
@@ -169,10 +171,17 @@ class Recorder(Node):
                 self._write_failed(exc)
                 return
             if is_status:
-                status = deserialize_message(data, TestStatus)
-                if status.state != TestStatus.STATE_IDLE:
-                    self._committed_pub.publish(Int64(data=int(status.step)))
+                state, step = state_and_step(data)
+                if state != TestStatus.STATE_IDLE:
+                    self._committed_pub.publish(Int64(data=int(step)))
         return callback
+
+    def _now_ns(self) -> int:
+        """The receive time [ns]: the node's ROS clock, which is the system clock unless
+        simulated time is on (then the clock's own reading)."""
+        if self._clock.ros_time_is_active:
+            return self._clock.now().nanoseconds
+        return time.time_ns()  # the same clock (CLOCK_REALTIME) as rcl's system time
 
     def _write_failed(self, exc: BaseException) -> None:
         """Stop recording and stop the test, with the cause on one line."""
