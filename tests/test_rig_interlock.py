@@ -133,14 +133,20 @@ def test_sim_rig_and_pressure_controller_refuse_a_signed_over_limit_command(tmp_
                                          ('airspring_rig_sim', 'pressure_controller')))
     try:
         with ros_node('specimen_watch') as (node, ex):
-            strokes = []
+            moves = []  # (step, stroke) the rig sent to the specimen
             node.create_subscription(DisplacementCommand, topology.SPECIMEN_STROKE,
-                                     lambda m: strokes.append(m.stroke), qos(topology.STEP_QOS))
+                                     lambda m: moves.append((m.step, m.stroke)),
+                                     qos(topology.STEP_QOS))
 
             def held():
                 for _ in range(20):
                     ex.spin_once(timeout_sec=0.05)
-                return strokes
+                # A re-sent step 0 is forwarded again for the bellows to answer: the same
+                # stroke, never another one; each step counts once.
+                first = {}
+                for step, stroke in moves:
+                    assert first.setdefault(step, stroke) == stroke, (step, moves)
+                return [first[step] for step in sorted(first)]
             assert spin_until(ex, lambda: node.count_publishers(topology.SPECIMEN_STROKE) >= 1,
                               60.0)
             counts = drive(signer, held)
