@@ -214,7 +214,8 @@ def test_dropped_connection_reconnects_and_no_step_is_applied_twice(runs, tmp_pa
 def test_one_device_simulator_serves_two_tests_in_a_row(runs, tmp_path):
     """Two `airspring run --backend hw` on one `airspring device-sim`: each test has its own
     session, each starts at step 0, every step of each is applied once, in one Modbus request
-    per device (function 23) plus a re-read when the pressure came in after the move."""
+    per device (function 23): the machine, done within the exchange of its first move, is moved
+    once the pressure of the step is in, with the read at the regulated pressure."""
     _, _, clean, _ = runs
     with DeviceSim(tmp_path) as dev:
         summaries = []
@@ -238,11 +239,12 @@ def test_one_device_simulator_serves_two_tests_in_a_row(runs, tmp_path):
         assert [e['step'] for e in mine if e['event'] == kind] == 2 * list(range(STEPS + 1))
         assert not [e for e in mine if e['event'] in ('repeat', 'stale', 'refused')]
     # Requests the server answered per step, steady state (from the request counter logged
-    # with each applied command): one function-23 request for the regulator, one for the
-    # machine, and a second read of the machine when the pressure arrived after the move.
+    # with each applied command): one function-23 request for the regulator and one for the
+    # machine (its move and the read at the regulated pressure); the only other request is an
+    # idle device's status poll, one per half second the loop stalls (hw.heartbeat_period).
     moves = [e for e in events if e['event'] == 'move']
-    per_step = (moves[-1]['requests'] - moves[STEPS + 1]['requests']) / STEPS
-    assert 2.0 <= per_step <= 3.2
+    per_step = (moves[-1]['requests'] - moves[STEPS + 2]['requests']) / (STEPS - 1)
+    assert 2.0 <= per_step < 2.05
 
 
 def test_connection_lost_past_the_timeout_aborts_cleanly(tmp_path):

@@ -6,9 +6,11 @@ new step the worker commands the move with its step index (the device's sequence
 reads the machine's state back in the same exchange, polls until the machine echoes the step in
 position, and (with `hw.wait_for_pressure`) makes sure stroke and force were read once the
 pressure of that step had been measured, because the load cell reads the force at the regulated
-pressure (a second read when the pressure came in after the move went out). It checks them
-(finite, within the device's range, stroke within `hw.stroke_tolerance` of the command) and
-publishes them. A repeated command for the last
+pressure. A machine that takes time to move is moved at once (the move overlaps the regulator's
+settling) and read again when the pressure came in after the move went out; a machine whose last
+move was finished within its own exchange is moved once the pressure is in, the move and the read
+in one exchange. It checks stroke and force (finite, within the device's range, stroke within
+`hw.stroke_tolerance` of the command) and publishes them. A repeated command for the last
 answered step is answered again, never re-applied; one for the step in progress is ignored.
 """
 
@@ -32,6 +34,7 @@ class HwRigNode(BridgeNode):
     def __init__(self):
         self._pressure_step = -1
         self._pressure_seen = threading.Condition()
+        self._moves_at_once = False  # the last move was finished within its own exchange
         super().__init__('rig')
 
     def make_output(self):
@@ -61,18 +64,26 @@ class HwRigNode(BridgeNode):
         # The move and the machine's state in one exchange (one Modbus request with function 23).
         # If the pressure of this step was already measured when the move went out, that state
         # was read at the regulated pressure and is the measurement; otherwise wait for the
-        # pressure and read the state once more.
+        # pressure and read the state once more. A machine whose last move was finished within
+        # the exchange that commanded it gains nothing from moving before the pressure is in
+        # (that state would be read again): its move waits for the pressure and goes out with
+        # the read, one exchange per step. A machine that takes time to move is moved at once,
+        # its move overlapping the regulator's settling.
+        wait = self.cfg['hw.wait_for_pressure']
         with self._pressure_seen:
             pressure_in = self._pressure_step >= step
-        got = self.poll_done(step, self.driver.move_and_sample(step, stroke), self.driver.sample)
+        if wait and not pressure_in and self._moves_at_once:
+            if not self._await_pressure(step):
+                return None
+            pressure_in = True
+        first = self.driver.move_and_sample(step, stroke)
+        self._moves_at_once = first.status.step == step and not first.status.fault
+        got = self.poll_done(step, first, self.driver.sample)
         if got is None:
             return None
-        if self.cfg['hw.wait_for_pressure'] and not pressure_in:
-            with self._pressure_seen:
-                while self._pressure_step < step:
-                    if self._stop.is_set():
-                        return None
-                    self._pressure_seen.wait(0.05)
+        if wait and not pressure_in:
+            if not self._await_pressure(step):
+                return None
             got = self.poll_done(step, None, self.driver.sample)
             if got is None:
                 return None
@@ -85,6 +96,15 @@ class HwRigNode(BridgeNode):
             raise DeviceError(f'following error at step {step}: measured stroke {measured:.6g} m'
                               f', commanded {stroke:.6g} m (hw.stroke_tolerance {tol:g} m)')
         return ReactionMeasurement(step=step, stroke=measured, force=force)
+
+    def _await_pressure(self, step: int) -> bool:
+        """Wait until the pressure of `step` has been measured; False if the node is stopping."""
+        with self._pressure_seen:
+            while self._pressure_step < step:
+                if self._stop.is_set():
+                    return False
+                self._pressure_seen.wait(0.05)
+        return True
 
 
 def main(args=None):

@@ -164,6 +164,25 @@ def test_register_coding_scale_word_order_and_checks():
         scaled.encode(7.0e6, check=False)
 
 
+
+@pytest.mark.parametrize('fmt', ['uint16', 'int16', 'uint32', 'int32', 'float32', 'float64'])
+@pytest.mark.parametrize('order', ['big', 'little'])
+def test_register_codecs_give_the_words_of_pymodbus(fmt, order):
+    """The register's struct codecs against pymodbus' own conversions, word for word."""
+    from pymodbus.client import ModbusTcpClient
+    kind = getattr(ModbusTcpClient.DATATYPE, fmt.upper())
+    reg = Register('dev', 'x', 'holding', 0, fmt, word_order=order)
+    values = {'uint16': [0, 1, 0x1234, 65535], 'int16': [-32768, -1, 0, 12345],
+              'uint32': [0, 1, 0x12345678, 2 ** 32 - 1], 'int32': [-2 ** 31, -2, 0, 2 ** 31 - 1],
+              'float32': [0.0, -0.0, 1.5e-3, -98765.4321, 3.0e38, math.inf, math.nan],
+              'float64': [0.0, 1.0 / 3.0, -2.5e300, math.inf]}[fmt]
+    for v in values:
+        words = ModbusTcpClient.convert_to_registers(v, kind, order)
+        assert reg.encode(v, check=False) == words, v
+        back = ModbusTcpClient.convert_from_registers(words, kind, order)
+        got = reg.decode(words)
+        assert (math.isnan(got) and math.isnan(back)) or got == back, v
+
 def test_drivers_are_chosen_by_name_and_implement_the_roles(tmp_path):
     assert list(DRIVERS['test_machine']) == ['modbus']
     assert DRIVERS['test_machine']['modbus'] is ModbusTestMachine

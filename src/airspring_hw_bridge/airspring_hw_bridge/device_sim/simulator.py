@@ -361,6 +361,8 @@ class DeviceSimulator:
             self.port = self.server.transport.sockets[0].getsockname()[1]
 
     def _fire_drop(self, fault: Fault) -> None:
+        if fault.fired:
+            return
         fault.fired = True
         server = self.server
         if server is None:
@@ -387,18 +389,14 @@ class DeviceSimulator:
         self.log.write('start', host=self.host, port=self.port)
         if ready is not None:
             ready(self.host, self.port)
+        # A timed drop fires from a timer of the loop: no polling while the devices are idle.
+        timers = [asyncio.get_running_loop().call_later(max(f.at_time, 0.0), self._fire_drop, f)
+                  for f in self.faults if f.kind == 'drop' and f.at_step is None]
         try:
-            while not stop.is_set():
-                now = time.monotonic()
-                for f in self.faults:
-                    if f.kind == 'drop' and f.at_step is None and not f.fired and \
-                            now - self.t0 >= f.at_time:
-                        self._fire_drop(f)
-                try:
-                    await asyncio.wait_for(stop.wait(), 0.01)
-                except asyncio.TimeoutError:
-                    pass
+            await stop.wait()
         finally:
+            for timer in timers:
+                timer.cancel()
             for task in self._tasks:
                 task.cancel()
             await asyncio.gather(*self._tasks, return_exceptions=True)

@@ -75,6 +75,7 @@ class ModbusDevice:
         self._client: Optional[ModbusTcpClient] = None
         self._cancel = threading.Event()
         self._lock = threading.Lock()
+        self._plans = {}  # (written names, read names) -> exchange plan (_plan)
 
     # ----- connection ------------------------------------------------------------------------
     @property
@@ -229,23 +230,35 @@ class ModbusDevice:
         One function-23 request when the written registers are one gap-free span of holding
         registers and the read ones one span of holding registers; else `write`, then `read`.
         """
-        regs = sorted((self.map[n] for n in values), key=lambda r: r.address)
-        coded = {r.name: r.encode(float(values[r.name])) for r in regs}  # all checks first
-        spans = blocks([self.map[n] for n in names], FC23_MAX_READ)
-        gap_free = all(a.address + a.count == b.address for a, b in zip(regs, regs[1:]))
-        words = [w for r in regs for w in coded[r.name]]
-        if not (regs and gap_free and len(spans) == 1 and spans[0][0] == 'holding'
-                and all(r.type == 'holding' for r in regs) and len(words) <= FC23_MAX_WRITE):
+        plan = self._plans.get((tuple(values), tuple(names)))
+        if plan is None:
+            plan = self._plans[(tuple(values), tuple(names))] = self._plan(values, names)
+        regs, span, what = plan
+        words = [w for r in regs for w in r.encode(float(values[r.name]))]  # all checks first
+        if span is None or len(words) > FC23_MAX_WRITE:
             self.write(**values)
             return self.read(*names)
-        _, first, count, members = spans[0]
+        first, count, members = span
         unit = self.map.unit
-        what = (f'writing {", ".join(r.name for r in regs)} and reading '
-                f'{", ".join(r.name for r in members)}')
         rr = self._call(what, lambda c: c.readwrite_registers(
             read_address=first, read_count=count, write_address=regs[0].address, values=words,
             device_id=unit))
         return self._decode(first, count, rr.registers, members, what)
+
+    def _plan(self, values, names) -> tuple:
+        """How `exchange` sends these registers (the same every step, so worked out once):
+        the written registers in address order, the read span (first, count, registers) or
+        None when one function-23 request cannot carry them, and the request's description."""
+        regs = sorted((self.map[n] for n in values), key=lambda r: r.address)
+        spans = blocks([self.map[n] for n in names], FC23_MAX_READ)
+        gap_free = all(a.address + a.count == b.address for a, b in zip(regs, regs[1:]))
+        if not (regs and gap_free and len(spans) == 1 and spans[0][0] == 'holding'
+                and all(r.type == 'holding' for r in regs)):
+            return regs, None, ''
+        _, first, count, members = spans[0]
+        return regs, (first, count, members), (
+            f'writing {", ".join(r.name for r in regs)} and reading '
+            f'{", ".join(r.name for r in members)}')
 
     def write(self, **values) -> None:
         """Write SI values to the named registers (each checked against its range first).

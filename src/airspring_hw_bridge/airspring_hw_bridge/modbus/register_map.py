@@ -6,17 +6,19 @@ input, coil, discrete), the protocol address (0-based), the format (uint16, int1
 float32, float64, bool), the scale and offset to SI units, the unit, the device's range and the
 word order of 32/64-bit values; registers may also be given as blocks of contiguous registers
 (each takes the next address). `RegisterMap` reads and checks the file; `Register` encodes and
-decodes values with pymodbus' `convert_to_registers` / `convert_from_registers`.
+decodes values with precompiled `struct` codecs that give the words of pymodbus'
+`convert_to_registers` / `convert_from_registers` (big-endian bytes in each word, the word order
+of the register), at a tenth of their cost per value.
 """
 
 import importlib.resources
 import math
 import pathlib
+import struct
 from dataclasses import dataclass, field
 from typing import Mapping, Optional, Sequence
 
 import yaml
-from pymodbus.client import ModbusTcpClient
 
 from airspring_hw_bridge.drivers import DeviceError
 
@@ -31,6 +33,12 @@ FORMATS = {  # format -> (pymodbus DATATYPE name, 16-bit words, smallest raw, la
     'float64': ('FLOAT64', 4, None, None),
     'bool': (None, 1, 0, 1),
 }
+# format -> (value, words): the struct codecs of a value and of its 16-bit words, big-endian
+# bytes (the codes of pymodbus' DATATYPE: 'H', 'h', 'I', 'i', 'f', 'd').
+_CODECS = {fmt: (struct.Struct('>' + code), struct.Struct('>' + 'H' * words))
+           for fmt, code, words in (('uint16', 'H', 1), ('int16', 'h', 1), ('uint32', 'I', 2),
+                                    ('int32', 'i', 2), ('float32', 'f', 2),
+                                    ('float64', 'd', 4))}
 WORD_ORDERS = ('big', 'little')
 
 # The registers each role needs (name -> required types), and its status bits.
@@ -94,9 +102,6 @@ class Register:
     def where(self) -> str:
         return f'{self.device} register {self.name} ({self.type} {self.address})'
 
-    def _datatype(self):
-        return getattr(ModbusTcpClient.DATATYPE, FORMATS[self.format][0])
-
     def check(self, value: float) -> float:
         """`value` if finite and within the range, else DeviceError naming register and unit."""
         unit = f' {self.unit}' if self.unit else ''
@@ -114,24 +119,31 @@ class Register:
         if self.format == 'bool':
             return [bool(value)]
         raw = (value - self.offset) / self.scale
-        name, _, low, high = FORMATS[self.format]
-        if name.startswith('FLOAT'):
-            return ModbusTcpClient.convert_to_registers(float(raw), self._datatype(),
-                                                        self.word_order)
-        if not math.isfinite(raw):
-            raise DeviceError(f'{self.where}: value {value} {self.unit} cannot be coded')
-        raw = int(round(raw))
-        if not low <= raw <= high:
+        _, _, low, high = FORMATS[self.format]
+        if low is not None:
+            if not math.isfinite(raw):
+                raise DeviceError(f'{self.where}: value {value} {self.unit} cannot be coded')
+            raw = int(round(raw))
+            if not low <= raw <= high:
+                raise DeviceError(f'{self.where}: value {value:.9g} {self.unit} does not fit '
+                                  f'{self.format} (raw {raw})')
+        packed, words = _CODECS[self.format]
+        try:
+            out = list(words.unpack(packed.pack(raw)))
+        except OverflowError:  # a finite value beyond float32: what pymodbus raises too
             raise DeviceError(f'{self.where}: value {value:.9g} {self.unit} does not fit '
-                              f'{self.format} (raw {raw})')
-        return ModbusTcpClient.convert_to_registers(raw, self._datatype(), self.word_order)
+                              f'{self.format}') from None
+        return out[::-1] if self.word_order == 'little' else out
 
     def decode(self, registers: Sequence) -> float:
         """The SI value of the register words (or coil bit), unchecked."""
         if self.format == 'bool':
             return float(bool(registers[0]))
-        raw = ModbusTcpClient.convert_from_registers(list(registers[:self.count]),
-                                                     self._datatype(), self.word_order)
+        packed, words = _CODECS[self.format]
+        regs = registers[:words.size // 2]
+        if self.word_order == 'little':
+            regs = regs[::-1]
+        raw = packed.unpack(words.pack(*regs))[0]
         return float(raw) * self.scale + self.offset
 
     def read_value(self, registers: Sequence) -> float:
