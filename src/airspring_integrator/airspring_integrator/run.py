@@ -339,7 +339,11 @@ class _Monitor:
         if not self._abort.wait_for_service(timeout_sec=timeout):
             return False
         future = self._abort.call_async(self._trigger.Request())
-        self.executor.spin_until_future_complete(future, timeout_sec=timeout)
+        # spin_once, not spin_until_future_complete: the events executor's never returns in
+        # rclpy 7.1.6 (as its spin(); airspring_ros.spin)
+        deadline = time.monotonic() + timeout
+        while not future.done() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
         return future.done() and future.result().success
 
     def close(self) -> None:
