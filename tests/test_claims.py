@@ -1,0 +1,173 @@
+"""README claims that had no test of their own (docs/claims.md lists every claim and its test)."""
+
+from test_failures import airspring, one_line_error
+
+
+def test_table_file_is_refused_by_run_exactly_as_simulate_refuses_it(tmp_path):
+    """README, exit code 2: "a parameter, a profile or table file (checked exactly as `simulate`
+    checks it)". The profile has its test in tests/test_failures.py; this is the table's."""
+    csv = tmp_path / 'bad.csv'
+    csv.write_text('stroke_m,volume_m3\n-0.01,0.007\n0.0,abc\n0.01,0.005\n')
+    sets = ['--case', 'paper-numatics', '--set', f'table={csv}']
+    sim = airspring('simulate', *sets, cwd=tmp_path)
+    run = airspring('run', *sets, '--bag', 'bag', cwd=tmp_path)
+    assert sim.returncode == run.returncode == 2
+    assert one_line_error(run.stderr) == one_line_error(sim.stderr)
+    assert "'abc'" in one_line_error(run.stderr)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['bad.csv']  # no bag, no run directory
+
+
+def test_a_reaction_the_recorder_missed_is_the_force_the_integrators_status_committed(tmp_path):
+    """README, "Crashes": should the recorder discover a restarted node a step or two late, the
+    force of those steps is taken from the integrator's status, which carries the force it
+    committed (the measured stroke of those steps is unknown: NaN)."""
+    import math
+
+    import airspring_ros
+    from airspring_msgs.msg import DisplacementCommand, ReactionMeasurement
+    from airspring_msgs.msg import TestStatus as Status  # not "Test*": pytest would collect it
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    from airspring_core import topology
+    from airspring_integrator.bag import BagWriter, bag_series
+
+    stamps = iter(range(10**18, 10**18 + 1000))
+    with BagWriter(tmp_path / 'bag') as writer:
+        def put(name, msg):
+            type_name = topology.TOPIC_TYPES[name]
+            writer.write('/' + name, type_name, airspring_ros.qos(topology.TOPIC_QOS[name]),
+                         next(stamps), serialize_message(msg))
+        put('test_parameters', String(data='{"dt": 0.001}'))
+        for n in range(5):
+            put('displacement_command', DisplacementCommand(step=n, time=1e-3 * n,
+                                                            stroke=n * 1e-3))
+            if n not in (2, 3):  # the recorder missed the reactions of steps 2 and 3
+                put('reaction', ReactionMeasurement(step=n, stroke=n * 1e-3, force=100.0 * n))
+            put('status', Status(state=Status.STATE_RUNNING, step=n, stroke=n * 1e-3,
+                                 force=100.0 * n + 0.25 * (n in (2, 3))))
+    series = bag_series(tmp_path / 'bag')
+    assert series.step.tolist() == [0, 1, 2, 3, 4]
+    assert series.force.tolist() == [0.0, 100.0, 200.25, 300.25, 400.0]
+    assert [math.isnan(s) for s in series.stroke] == [False, False, True, True, False]
+
+
+def test_live_view_sends_non_finite_floats_as_null():
+    """docs/live-view.md: "Non-finite floats are sent as `null`" (the channels' JSON)."""
+    import json
+    import math
+
+    from airspring_msgs.msg import ReactionMeasurement
+
+    from airspring_integrator.live import to_dict
+
+    msg = ReactionMeasurement(step=7, stroke=math.nan, force=math.inf)
+    text = json.dumps(to_dict(msg), allow_nan=False)  # strict JSON: no NaN/Infinity tokens
+    data = json.loads(text)
+    assert data['step'] == 7 and data['stroke'] is None and data['force'] is None
+    assert to_dict(ReactionMeasurement(step=1, stroke=0.25, force=-3.5))['force'] == -3.5
+
+
+def test_make_says_how_to_install_whichever_tool_is_missing(tmp_path):
+    """README: `make` needs python3.11 with its headers, cmake and a C/C++ compiler, "and says
+    how to install whichever is missing" (its `tools` target, the first thing it runs)."""
+    import pathlib
+    import shutil
+    import subprocess
+    import sys
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+
+    make_bin = shutil.which('make')
+
+    def make(path, python='python3.11'):
+        return subprocess.run([make_bin, '--no-print-directory', '-C', str(root), 'tools',
+                               f'PYTHON={python}'], capture_output=True, text=True, timeout=60,
+                              env={'PATH': path, 'HOME': str(tmp_path)})
+
+    missing = make(str(pathlib.Path(make_bin).parent), python='/nonexistent/python3.11')
+    assert missing.returncode != 0
+    assert 'make: /nonexistent/python3.11 not found. Install Python 3.11' in missing.stderr
+    # Python 3.11 there, cmake not: a PATH that holds only python3.11 (the venv's real one).
+    only = tmp_path / 'bin'
+    only.mkdir()
+    real = pathlib.Path(sys.executable).resolve()
+    assert real.name.startswith('python3.11')
+    (only / 'python3.11').symlink_to(real)
+    no_cmake = make(str(only))
+    if 'Python.h' in no_cmake.stderr:  # an interpreter without headers: that is the message
+        assert 'Install python3.11-dev' in no_cmake.stderr
+    else:
+        assert no_cmake.returncode != 0
+        assert 'make: cmake not found. Install it: apt-get install cmake' in no_cmake.stderr
+
+
+def test_a_rig_started_without_auth_file_warns_that_it_obeys_unauthenticated_commands(tmp_path):
+    """docs/safety.md: a node started without `auth_file` does not authenticate, and says so in
+    its log at start (it then obeys any command that passes its limits and sequence checks:
+    tests/test_sim_lifecycle.py drives such a rig)."""
+    import time
+
+    from airspring_core import interlock
+    from airspring_integrator.processes import NodeProcess
+
+    with open(tmp_path / 'rig.log', 'w') as log:
+        proc = NodeProcess('airspring_rig_sim', 'rig', log=log)
+        try:
+            deadline = time.monotonic() + 60.0
+            while time.monotonic() < deadline and 'active' not in (tmp_path / 'rig.log').read_text():
+                time.sleep(0.1)
+        finally:
+            proc.stop()
+    text = (tmp_path / 'rig.log').read_text()
+    assert 'active: serving commands' in text, text
+    assert interlock.UNAUTHENTICATED in ' '.join(text.split()), text
+
+
+def test_a_rig_that_keeps_crashing_is_restarted_three_times_then_the_test_aborts(tmp_path):
+    """README, "Crashes": `airspring run` restarts a dead rig-side node up to 3 times; a fourth
+    crash ends the run with exit 1 and that reason."""
+    import json
+    import os
+    import signal
+    import subprocess
+    import time
+
+    from test_recovery import AIRSPRING, children, cmdline, wait_for_progress
+
+    run = subprocess.Popen([AIRSPRING, 'run', '--case', 'paper-step-10kN', '--set', 'delay=0.05',
+                            '--set', 'step_timeout=1', '--bag', 'bag', '--json'], cwd=tmp_path,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    try:
+        wait_for_progress(run, 10)
+        killed = set()
+        for crash in range(4):
+            deadline = time.monotonic() + 60.0
+            rig = []
+            while not rig and time.monotonic() < deadline:
+                rig = [p for p in children(run.pid) if '/lib/airspring_rig_sim/rig ' in cmdline(p)
+                       and p not in killed]
+                time.sleep(0.05)
+            assert rig, f'no rig to kill at crash {crash + 1}'
+            os.kill(rig[0], signal.SIGKILL)
+            killed.add(rig[0])
+            if crash < 3:
+                for line in run.stderr:
+                    lines.append(line)
+                    if f'restarting it ({crash + 1}/3)' in line:
+                        break
+        stdout, rest = run.communicate(timeout=180)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait()
+    stderr = ''.join(lines) + rest
+    assert run.returncode == 1, stderr
+    for n in (1, 2, 3):
+        assert f'rig exited with code -9; restarting it ({n}/3)' in stderr
+    assert 'restarting it (4/3)' not in stderr
+    assert 'rig exited with code -9 again after 3 restarts' in stderr, stderr
+    assert 'Traceback' not in stderr
+    if stdout.strip():
+        assert json.loads(stdout)['final_state'] != 'DONE'
