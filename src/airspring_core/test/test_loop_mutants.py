@@ -558,3 +558,20 @@ def test_the_energy_trip_s_whole_reason():
     assert lp.reason == (f'max_energy_error exceeded at step {t.step}: {t.value:.6g} 1 > '
                          '1e-07 1 (energy balance error after the committed step; nothing '
                          'further is commanded)')
+
+
+def test_restore_at_rest_takes_round_off_of_a_zero_stroke():
+    p = params(QUARTER, duration=0.02)
+    lp = loop.PseudoDynamicLoop(p)
+    cmd, rows = lp.start(), []
+    while cmd is not None:
+        cmd = answer(lp, cmd)
+        rows.append(lp.last)
+    cols = [[c.step for c in rows], [c.time for c in rows], [list(c.strokes) for c in rows],
+            [c.forces for c in rows], [c.pressures for c in rows]]
+    assert all(s == [0.0] for s in cols[2])
+    cols[2][3] = [5e-16]                      # within 1e-15 m of the replay's 0.0
+    assert loop.PseudoDynamicLoop(p).restore(*cols) == 20
+    cols[2][3] = [5e-15]
+    with pytest.raises(ValueError, match='step 3 commanded'):
+        loop.PseudoDynamicLoop(p).restore(*cols)
