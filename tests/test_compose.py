@@ -3,8 +3,8 @@
 The same test run twice, once as separate processes and once composed, records the same
 trajectory bit for bit (the sim is deterministic) and the same topics with the same message
 counts: the specimen's stroke and force still reach the bag though the nodes exchange them
-in-process. A stranger's commands are refused by the composed nodes as by the separate ones, and
-Ctrl-C of a composed run exits 130 with nothing left running.
+in-process. A stranger's commands reach nothing in the composed process (the recorder records
+them as rejected), and Ctrl-C of a composed run exits 130 with nothing left running.
 """
 
 import json
@@ -94,9 +94,16 @@ def test_composed_run_records_the_same_topics_and_message_counts(both):
           f'status in both bags; {len(steps(b))} step statuses')
 
 
-def test_a_strangers_commands_are_refused_by_the_composed_nodes(tmp_path):
-    stranger = subprocess.Popen([sys.executable, str(HELPER), '50'], stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+def test_a_strangers_commands_reach_nothing_in_the_composed_process(tmp_path):
+    """The composed rig and pressure controller take their commands from the integrator beside
+    them, in-process: they have no DDS subscription to the command topics, so a stranger's
+    commands reach neither (no refusal to report); the recorder, a process of its own, records
+    all three as rejected, and the actuator held the integrator's strokes only."""
+    # The stranger waits for 2 readers of its commands (the recorder and its own sniffer) and 1
+    # of its set-points (the recorder): the composed nodes are none of them.
+    stranger = subprocess.Popen([sys.executable, str(HELPER), '50', '2', '1'],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                env=dict(os.environ))
     try:
         # 10 ms per reaction: long enough for the stranger to join mid-run.
         summary = _run(tmp_path, 'bag', True, {'delay': 0.01, 'duration': 0.2},
@@ -109,19 +116,20 @@ def test_a_strangers_commands_are_refused_by_the_composed_nodes(tmp_path):
     assert stranger.returncode == 0, err
     sent = json.loads(out)
     assert summary['exit_code'] == 0 and summary['final_state'] == 'DONE', summary['reason']
-    assert summary['rejected_messages'] == 3 and summary['rejected_recorded'] == 3
+    assert summary['rejected_messages'] == 0 and summary['rejected_recorded'] == 3
     record = read_bag(tmp_path / 'bag')
-    events = sorted((m.node, m.limit, m.action) for _, m in record.topic('limit_event'))
-    assert events == [('pressure_controller', 'authentication', LimitEvent.ACTION_REPORT),
-                      ('rig', 'authentication', LimitEvent.ACTION_REPORT),
-                      ('rig', 'authentication', LimitEvent.ACTION_REPORT)]
+    assert record.topic('limit_event') == []
+    rejected = sorted((t, int(m.step)) for t in ('displacement_command', 'pressure_setpoint')
+                      for _, m in record.topic(f'/{t}_rejected'))
+    assert rejected == sorted((t, s) for t, s in sent['sent'])
     # The actuator held one stroke per step, the integrator's; never the stranger's 90 mm.
     held = record.topic('specimen/stroke')
     assert [int(m.step) for _, m in held] == list(range(201))
     assert max(m.stroke for _, m in held) < 0.09 - 0.005  # the 10 kN step peaks at 79 mm
     commanded = [m.stroke for _, m in record.topic('/displacement_command')]
     np.testing.assert_allclose([m.stroke for _, m in held], commanded, rtol=0, atol=1e-12)
-    print(f'\nstranger at step {sent["at_step"]}: {summary["rejected_messages"]} refused')
+    print(f'\nstranger at step {sent["at_step"]}: {summary["rejected_recorded"]} recorded as '
+          'rejected, none heard by the composed nodes')
 
 
 def test_ctrl_c_of_a_composed_run_exits_130_and_stops_everything(tmp_path):

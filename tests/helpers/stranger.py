@@ -1,9 +1,11 @@
 """A stranger on a test's ROS domain: publishes commands that are not the integrator's.
 
-    stranger.py AFTER_STEP
+    stranger.py AFTER_STEP [COMMAND_READERS SETPOINT_READERS]
 
 Waits until the test's status reports step AFTER_STEP or later (and its rig, pressure controller
-and recorder are matched), then publishes, once each:
+and recorder are matched: COMMAND_READERS readers of its commands, default 3 = rig, recorder and
+its own sniffer; SETPOINT_READERS of its set-points, default 2 = controller and recorder), then
+publishes, once each:
   1. a DisplacementCommand for a future step (the status's step + 300) with a 90 mm stroke and no
      tag (the stranger of issue 13);
   2. a DisplacementCommand for the awaited step with a 90 mm stroke, the test's own id (copied
@@ -28,6 +30,7 @@ from airspring_ros import qos
 
 def main():
     after = int(sys.argv[1])
+    cmd_readers, sp_readers = (int(a) for a in (sys.argv[2:4] or (3, 2)))
     rclpy.init()
     node = rclpy.create_node('stranger')
     seen = {'status': None, 'test_id': ''}
@@ -50,8 +53,8 @@ def main():
         s = seen['status']
         # rig + recorder (+ the stranger's own sniffer) on the commands, controller + recorder.
         if (s is not None and s.state == TestStatus.STATE_RUNNING and s.step >= after
-                and seen['test_id'] and cmd_pub.get_subscription_count() >= 3
-                and sp_pub.get_subscription_count() >= 2):
+                and seen['test_id'] and cmd_pub.get_subscription_count() >= cmd_readers
+                and sp_pub.get_subscription_count() >= sp_readers):
             break
     else:
         print(json.dumps({'error': 'the test never reached the step'}))

@@ -182,6 +182,8 @@ COMPONENTS = {'sim': ('airspring_rig_sim.pressure_controller_node:PressureContro
 # The topics a composed process delivers in-process between its nodes (besides DDS, for the
 # record): the specimen's stroke and force and the bellows' pressure (all STEP_QOS).
 LOCAL_TOPICS = (SPECIMEN_STROKE, SPECIMEN_FORCE, PRESSURE)
+# ... and those a process holding the integrator too delivers in-process between all its nodes.
+COMPOSED_LOCAL_TOPICS = LOCAL_TOPICS + (DISPLACEMENT_COMMAND, PRESSURE_SETPOINT, REACTION)
 
 # Process exit codes of every node.
 EXIT_OK = 0

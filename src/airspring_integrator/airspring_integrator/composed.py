@@ -7,11 +7,13 @@ check stays where it was: the rig and the pressure controller verify the authent
 each command and set-point and apply their interlocks and step gates, and the integrator keeps
 its step gate and the recorder's commit gate. The recorder runs in a process of its own.
 
-The integrator's command and set-point and the rig side's reaction and pressure still go
-through DDS, delivered by Fast DDS inside the process (no other process on the critical path),
-so a stranger's message reaches the rig's check as before. Between the sim's rig-side nodes the
-specimen's stroke and force and the bellows' pressure are handed over in-process
-(`topology.LOCAL_TOPICS`) and still published for the record. The hardware bridge nodes keep
+With the sim backend every message between the nodes of this process is handed over
+in-process (`topology.COMPOSED_LOCAL_TOPICS`: command, set-point, reaction, pressure, the
+specimen's stroke and force) and still published to DDS for the record and every other process.
+The rig and the pressure controller have no DDS subscription to the command and set-point
+then: a stranger's commands reach nothing in this process (the recorder still records them,
+under `<topic>_rejected`), and the rig's and controller's own checks (tag, interlock, step
+gate) still apply to every command the integrator hands them. The hardware bridge nodes keep
 their device worker threads; they create their endpoints on configure and activate, so all
 their topics go through DDS.
 """
@@ -27,10 +29,9 @@ def factories(backend: str = 'sim') -> list:
 
 
 def deliver_locally(nodes) -> LocalDelivery:
-    """`topology.LOCAL_TOPICS` in-process between the rig-side nodes (all but the last, the
-    integrator, which keeps its DDS subscriptions: its readiness check counts their
-    publishers)."""
-    return LocalDelivery(nodes[:-1], topology.LOCAL_TOPICS)
+    """`topology.COMPOSED_LOCAL_TOPICS` in-process between all the nodes, the integrator's
+    included."""
+    return LocalDelivery(nodes, topology.COMPOSED_LOCAL_TOPICS)
 
 
 def main(args=None):

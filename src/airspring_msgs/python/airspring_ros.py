@@ -89,9 +89,10 @@ class NodeExit(Exception):
         self.code = code
 
 
-def spin(*nodes: Node) -> None:
+def spin(*nodes: Node, local: Optional['LocalDelivery'] = None) -> None:
     """Spin one node, or several on one executor (a component container), until shutdown or
-    until one of them sets its `finished` attribute.
+    until one of them sets its `finished` attribute; with `local` (LocalDelivery), its
+    in-process deliveries after each executor callback.
 
     Uses the events executor through `spin_once` (its `spin()` is broken in rclpy 7.1.6).
     """
@@ -105,7 +106,9 @@ def spin(*nodes: Node) -> None:
         executor.add_node(node)
     try:
         while rclpy.ok() and not any(getattr(n, 'finished', False) for n in nodes):
-            executor.spin_once(timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.0 if local is not None and local.pending else 0.1)
+            if local is not None:
+                local.drain()
     finally:
         for node in nodes:
             executor.remove_node(node)
@@ -121,18 +124,18 @@ def run_node(factory: Callable[[], Node], args=None) -> int:
 
 
 def run_nodes(factories: Sequence[Callable[[], Node]], args=None,
-              setup: Optional[Callable[[list], None]] = None) -> int:
+              setup: Optional[Callable[[list], Optional['LocalDelivery']]] = None) -> int:
     """`run_node` for several nodes in one process on one executor, built in the given order;
-    `setup(nodes)` runs once all are built. The exit code is the first non-zero one."""
+    `setup(nodes)` runs once all are built (a LocalDelivery it returns is drained by `spin`).
+    The exit code is the first non-zero one."""
     rclpy.init(args=args)
     nodes = []
     code = EXIT_OK
     try:
         for factory in factories:
             nodes.append(factory())
-        if setup is not None:
-            setup(nodes)
-        spin(*nodes)
+        local = setup(nodes) if setup is not None else None
+        spin(*nodes, local=local)
     except ValueError as exc:
         print(f'error: {exc}', file=sys.stderr)
         code = EXIT_BAD_PARAMETER
@@ -174,46 +177,77 @@ class LocalDelivery:
     A publication on one of these topics is still written to DDS, so the recorder and every
     other process see and record it as before; it is then handed straight to the subscription
     callbacks of the nodes in this process, whose DDS subscriptions to that topic are removed
-    (they would otherwise get it twice).
+    (they would otherwise get it twice). A publisher's `get_subscription_count` counts the local
+    subscribers too, and a removed subscription's `get_publisher_count` the local publishers, so
+    that a readiness check sees the same graph as with DDS delivery.
 
-    Delivery is synchronous and in publication order: a publication made while a local callback
-    runs is queued and delivered after it returns (no recursion; the order is the one DDS would
-    give on one reliable, keep-all link). A local subscriber receives the published object
-    itself and must not keep it past its callback.
+    Delivery is in publication order and after the publishing callback has returned, as DDS
+    delivers: a publication queues the local callbacks, and `spin` runs them (`drain`) after
+    each executor callback; what they publish is queued behind and delivered in the same
+    drain, up to `BATCH` callbacks, then the executor runs its other work (timers, services,
+    DDS messages) before the next batch. (rclpy 7.1.6's events executor supports no guard
+    condition that could wake it for this.) A local subscriber receives the published object
+    itself: it must not keep it past its callback, and a publisher must not change it after
+    publishing.
     """
+
+    BATCH = 64
 
     def __init__(self, nodes: Sequence[Node], topics: Iterable[str]):
         self._queue = deque()
         self._draining = False
         self.callbacks: Dict[str, List[Callable]] = {}
         wanted = set(topics)
+        removed = []
         for node in nodes:
             names = {node.resolve_topic_name(t): t for t in wanted}
             for sub in list(node.subscriptions):
                 if sub.topic_name in names:
                     self.callbacks.setdefault(names[sub.topic_name], []).append(sub.callback)
+                    removed.append((names[sub.topic_name], sub))
                     node.destroy_subscription(sub)
         self.publishers = 0
+        local_publishers: Dict[str, int] = {}
         for node in nodes:
             names = {node.resolve_topic_name(t): t for t in wanted}
             for pub in node.publishers:
-                callbacks = self.callbacks.get(names.get(pub.topic_name))
+                topic = names.get(pub.topic_name)
+                callbacks = self.callbacks.get(topic)
                 if callbacks:
                     pub.publish = self._tee(pub.publish, callbacks)
+                    pub.get_subscription_count = _plus(pub.get_subscription_count,
+                                                       len(callbacks))
+                    local_publishers[topic] = local_publishers.get(topic, 0) + 1
                     self.publishers += 1
+        for topic, sub in removed:
+            sub.get_publisher_count = _plus(lambda: 0, local_publishers.get(topic, 0))
 
     def _tee(self, dds_publish: Callable, callbacks: List[Callable]) -> Callable:
         def publish(msg) -> None:
             dds_publish(msg)  # the record and the other processes: as before
             self._queue.extend((cb, msg) for cb in callbacks)
-            if self._draining:
-                return  # a local callback is running: delivered once it returns
-            self._draining = True
-            try:
-                while self._queue:
-                    cb, m = self._queue.popleft()
-                    cb(m)
-            finally:
-                self._draining = False
-                self._queue.clear()
         return publish
+
+    @property
+    def pending(self) -> bool:
+        """Deliveries are queued (the executor must not block before the next drain)."""
+        return bool(self._queue)
+
+    def drain(self) -> None:
+        """Run up to `BATCH` queued local callbacks, in publication order (`spin` calls it
+        after each executor callback)."""
+        if self._draining:
+            return
+        self._draining = True
+        try:
+            for _ in range(self.BATCH):
+                if not self._queue:
+                    break
+                cb, m = self._queue.popleft()
+                cb(m)
+        finally:
+            self._draining = False
+
+
+def _plus(count: Callable[[], int], extra: int) -> Callable[[], int]:
+    return lambda: count() + extra
