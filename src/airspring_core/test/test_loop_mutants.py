@@ -575,3 +575,21 @@ def test_restore_at_rest_takes_round_off_of_a_zero_stroke():
     cols[2][3] = [5e-15]
     with pytest.raises(ValueError, match='step 3 commanded'):
         loop.PseudoDynamicLoop(p).restore(*cols)
+
+
+def test_each_command_carries_its_step_s_time():
+    """A command's time is the time the step reaches, t_n = n dt from t0 = 0 (the record's
+    time base): the paper case's 20 commands and the quarter car's."""
+    lp = sdof()
+    cmd, times = lp.start(), []
+    while cmd is not None:
+        times.append((cmd.step, cmd.time))
+        cmd = answer(lp, cmd)
+    dt = paper_params(**SHORT)['dt']
+    assert [s for s, _ in times] == list(range(21))
+    np.testing.assert_allclose([t for _, t in times], np.arange(21) * dt, rtol=0, atol=1e-15)
+    lp = loop.PseudoDynamicLoop(params(QUARTER, duration=0.01))
+    cmd = lp.start()
+    for n in range(1, 5):
+        cmd = answer(lp, cmd)
+        assert cmd.step == n and cmd.time == pytest.approx(n * lp.experiment.dt, abs=1e-15)
