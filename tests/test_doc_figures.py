@@ -388,3 +388,35 @@ def test_drift_check_paper_reproduction_prose_figures():
     numatics = Experiment(config.test_parameters('paper-numatics')).spring
     assert_printed(k0, float(numatics.stiffness(0.0)), 'Numatics K(0)')
     assert_printed(t_k0, 2.0 * math.pi * math.sqrt(100.0 / float(k0)), 'T at K(0)')
+
+
+def test_drift_check_paper_reproduction_figures_of_sec_2_3_and_5():
+    """docs/paper-reproduction.md, the rest of its prose figures: Sec. 2's A(0) range of the
+    three corrected geometries, Sec. 3's force at the peak, Sec. 3.3.2's acceleration after the
+    first step and natural frequency, Sec. 3.4's 2π√(M/Kmean)."""
+    import math
+
+    from airspring_core.experiment import Experiment
+
+    lo, hi = _repro(r'agree on A\(0\) within 1\.5 % \(([\d.]+)–([\d.]+) m²\)')
+    areas = [float(bm.make_spring({'model': m}).area(0.0))
+             for m in ('membrane', 'membrane_exact', 'arc')]
+    assert_printed(lo, min(areas), 'smallest A(0)')
+    assert_printed(hi, max(areas), 'largest A(0)')
+
+    rise, total = _repro(r'plus\n?\s*([\d.]+) kN at the peak, ([\d.]+) kN, inside')
+    exp = Experiment(config.test_parameters('paper-step-10kN'))
+    peak = float(exp.simulate().u.max())
+    spring = exp.spring
+    assert_printed(rise, 1e-3 * (float(spring.force(peak)) - float(spring.force(0.0))),
+                   'force rise at the peak')
+    assert_printed(total, 1e-3 * float(spring.force(peak)), 'force at the peak')
+
+    p = config.test_parameters('paper-malmedahl')
+    a1, = _repro(r'and is ([\d.]+) m/s² after the first step')
+    assert_printed(a1, float(Experiment(p).simulate().a[1]), 'acceleration after step 1')
+    wn, = _repro(r'ωn = √\(K/M\) = ([\d.]+) rad/s')
+    assert_printed(wn, math.sqrt(p['stiffness'] / p['mass']), 'natural frequency')
+
+    t0, = _repro(r'2π√\(100/142,000\)\n?\s*= ([\d.]+) s truncated')
+    assert_printed(t0, 2.0 * math.pi * math.sqrt(100.0 / 142_000.0), 'T0 at 142,000 N/m')
