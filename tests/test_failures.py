@@ -241,6 +241,17 @@ def test_aborted_test_exits_1_with_the_nodes_own_reason(aborted_bag):
     assert 3 <= len(series) < 201 and max(series.stroke_command) <= 0.03
 
 
+def test_the_abort_reason_is_read_from_the_bag_when_the_monitor_missed_it(aborted_bag):
+    """A short test can end before discovery has matched `airspring run`'s monitor to the
+    integrator's status; the run then takes the reason from the recorded statuses."""
+    from airspring_integrator.run import _recorded_abort_reason
+    bag, out = aborted_bag
+    reason = _recorded_abort_reason(bag)
+    assert re.fullmatch(r'max_stroke exceeded at step \d+.*', reason), reason
+    assert reason == json.loads(out.stdout)['reason']
+    assert _recorded_abort_reason(bag.parent / 'no-such-bag') == ''
+
+
 def test_report_of_an_aborted_bag_exits_1(aborted_bag, tmp_path):
     bag, _ = aborted_bag
     out = airspring('report', str(bag), '--json', cwd=tmp_path)
@@ -314,6 +325,44 @@ def _interrupt(tmp_path, name, when, background):
     time.sleep(0.5)
     left = [p for p in seen if alive(p)]
     return run.returncode, ''.join(lines) + rest, seen, left
+
+
+def _logging_fork_hook_frame():
+    """The frame of logging's at-fork handler run after a fork in the parent (where a
+    KeyboardInterrupt is printed as "Exception ignored", traceback and all)."""
+    import logging
+    import sys
+    hook = getattr(logging, '_releaseLock', None) or logging._afterFork
+    frames = []
+
+    def profile(frame, event, arg):
+        if event == 'call' and frame.f_code is hook.__code__:
+            frames.append(frame)
+    (getattr(logging, '_acquireLock', None) or logging._prepareFork)()
+    sys.setprofile(profile)
+    try:
+        hook()
+    finally:
+        sys.setprofile(None)
+    return frames[0]
+
+
+def test_a_ctrl_c_in_a_fork_hook_is_counted_there_and_raised_after_it():
+    import sys
+    from airspring_integrator import run
+    before = list(run.SIGINTS)
+    try:
+        run._on_sigint(signal.SIGINT, _logging_fork_hook_frame())  # counted, not raised
+        assert run.SIGINTS == [before[0] + 1, before[1]]
+        with pytest.raises(KeyboardInterrupt):
+            run._raise_if_interrupted()
+        run._raise_if_interrupted()  # raised once only
+        with pytest.raises(KeyboardInterrupt):
+            run._on_sigint(signal.SIGINT, sys._getframe())  # anywhere else: raised at once
+        run._raise_if_interrupted()  # and not a second time
+        assert run.SIGINTS == [before[0] + 2, before[0] + 2]
+    finally:
+        run.SIGINTS[:] = before
 
 
 @pytest.mark.parametrize('when,background', [

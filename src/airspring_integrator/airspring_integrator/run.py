@@ -453,20 +453,51 @@ def _partial_summary(bag_path, exc: Exception) -> dict:
 
 
 # SIGINTs received by this process. A KeyboardInterrupt raised while a child is being forked
-# can land in an at-fork handler (logging's lock release), where Python reports it as
-# "Exception ignored" and goes on: the count lets the run see it anyway.
-SIGINTS = [0]
+# would land in an at-fork handler (logging's lock release), where Python prints it as
+# "Exception ignored" with a traceback and goes on. There the handler only counts it, and the
+# run raises it itself once the fork has returned (_raise_if_interrupted).
+SIGINTS = [0, 0]  # received, raised
+_FORK_HOOKS = ('_acquireLock', '_releaseLock', '_prepareFork', '_afterFork',  # 3.11-3.12, 3.13
+               '_after_at_fork_child_reinit_locks')
+
+
+def _in_fork_hook(frame) -> bool:
+    """Whether `frame` or a caller of it is one of logging's at-fork handlers."""
+    while frame is not None:
+        code = frame.f_code
+        if code.co_name in _FORK_HOOKS and \
+                os.path.basename(os.path.dirname(code.co_filename)) == 'logging':
+            return True
+        frame = frame.f_back
+    return False
 
 
 def _on_sigint(signum, frame):
     SIGINTS[0] += 1
-    raise KeyboardInterrupt
-
-
-def _raise_if_interrupted(seen=[0]) -> None:
-    if SIGINTS[0] > seen[0]:
-        seen[0] = SIGINTS[0]
+    if not _in_fork_hook(frame):
+        SIGINTS[1] = SIGINTS[0]
         raise KeyboardInterrupt
+
+
+def _raise_if_interrupted() -> None:
+    """Raise the KeyboardInterrupt of a SIGINT that _on_sigint only counted."""
+    if SIGINTS[0] > SIGINTS[1]:
+        SIGINTS[1] = SIGINTS[0]
+        raise KeyboardInterrupt
+
+
+def _recorded_abort_reason(bag_path) -> str:
+    """The reason of the integrator's last ABORTED status in the bag ('' if none or unreadable).
+    The integrator's statuses carry a stamp; an abort request (a monitor's) has none."""
+    from airspring_integrator import bag as bagmod
+    try:
+        statuses = bagmod.read_bag(bag_path).topic(topology.STATUS)
+    except (ValueError, OSError):
+        return ''
+    for _, msg in reversed(statuses):
+        if msg.header.stamp.sec or msg.header.stamp.nanosec:
+            return msg.reason if msg.state == TestState.ABORTED else ''
+    return ''
 
 
 def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
@@ -713,6 +744,11 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
             summary = reportmod.report_bag(bag_path, plot=str(out / 'report.png'))
         except (ValueError, OSError) as exc:
             summary = _partial_summary(bag_path, exc)
+        if not reason and summary.get('final_state') == 'ABORTED':
+            # The monitor missed the integrator's last status (a short test can end before
+            # discovery matched the monitor; the integrator waits only for the recorder): the
+            # reason is the one the recorder recorded.
+            reason = _recorded_abort_reason(bag_path)
     finished = summary.get('final_state') == 'DONE' and code == 0
     record_complete = bool(summary.get('complete')) and not recorder_lost
     summary['test_finished'] = finished
