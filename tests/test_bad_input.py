@@ -440,6 +440,17 @@ def test_bad_command_lines_are_one_line_and_exit_2(tmp_path, args, expect):
     assert_one_line_exit_2(airspring(*args, cwd=tmp_path), *expect)
 
 
+def test_a_bad_table_csv_is_one_line_naming_the_file_and_exit_2(tmp_path):
+    table = tmp_path / 'volume.csv'
+    for rows, error in (('0,abc', "line 3: volume_m3 must be a number, got 'abc'"),
+                        ('0', 'line 3 must have 2 values (stroke_m,volume_m3), got 1')):
+        table.write_text(f'stroke_m,volume_m3\n-0.02,0.0106\n{rows}\n0.02,0.0094\n')
+        out = airspring('run', '--case', 'paper-step-10kN', '--set', 'model=table', '--set',
+                        f'table={table}', cwd=tmp_path)
+        assert_one_line_exit_2(out)
+        assert out.stderr.strip() == f'airspring: error: table {str(table)!r} {error}'
+
+
 def test_corrupt_bags_are_one_line_and_exit_2_for_report_and_replay(tmp_path):
     assert airspring('report', str(good_bag(tmp_path / 'good')), cwd=tmp_path).returncode == 0
     for label, bag in corrupt_bags(tmp_path):

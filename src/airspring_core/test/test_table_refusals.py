@@ -126,3 +126,36 @@ def test_csv_metadata_keys_and_values(tmp_path):
                      '-0.02,0.0106,5800\n0,0.01,6000\n0.02,0.0094,6200\n')
         np.testing.assert_allclose(TabulatedBellows.from_csv(f).area_table,
                                    [0.029, 0.03, 0.031], rtol=1e-15)
+
+
+@pytest.mark.parametrize('text, message', [
+    ('stroke_m,volume_m3\n-0.02,0.0106\n\n# a comment\n0, abc \n0.02,0.0094\n',
+     " line 5: volume_m3 must be a number, got 'abc'"),
+    ('stroke_m,volume_m3,area_m2\n-0.02,0.0106,0.03\n0,0.01,\n0.02,0.0094,0.03\n',
+     " line 3: area_m2 must be a number, got ''"),
+    ('stroke_m,volume_m3\n-0.02,0.0106,5\n0,0.01\n0.02,0.0094\n',
+     ' line 2 must have 2 values (stroke_m,volume_m3), got 3'),
+    ('# head\nstroke_m, volume_m3 ,force_N\n-0.02,0.0106,1\n0,0.01\n0.02,0.0094,1\n',
+     ' line 4 must have 3 values (stroke_m,volume_m3,force_N), got 2'),
+    ('stroke_m,volume_m3,stroke_m\n-0.02,0.0106,1\n0,0.01,1\n0.02,0.0094,1\n',
+     ' must name each column once, got stroke_m twice'),
+    ('# reference_p_gauge_pa: lots\nstroke_m,volume_m3,force_N\n-0.02,0.0106,1\n0,0.01,1\n'
+     '0.02,0.0094,1\n', " reference_p_gauge_pa must be a real number [Pa], got 'lots'"),
+    ('# reference_p_gauge_pa: 0\nstroke_m,volume_m3,force_N\n-0.02,0.0106,1\n0,0.01,1\n'
+     '0.02,0.0094,1\n', ' reference_p_gauge_pa must be positive, got 0.0 Pa'),
+    ('stroke_m,volume_m3\n0.02,0.0094\n0,0.01\n-0.02,0.0106\n',
+     ': stroke table must be strictly increasing, got 0.0 m after 0.02 m'),
+    ('stroke_m,volume_m3\n-0.02,0.0106\n0,nan\n0.02,0.0094\n',
+     ': volume table must be finite, got nan m^3'),
+    ('stroke_m,volume_m3,force_N\n-0.02,0.0106,1\n0,0.01,-1\n0.02,0.0094,1\n',
+     ': area table must be positive and finite, got -5e-06 m^2'),
+    ('', ' must have a stroke_m column, got columns []'),
+])
+def test_bad_csv_content_is_refused_naming_the_file_line_and_column(tmp_path, text, message):
+    """Every refusal of a table's content names the file, and the line and column of a bad cell
+    (line numbers count the comment and blank lines)."""
+    path = tmp_path / 'bad.csv'
+    path.write_text(text)
+    # the force_N table's reference pressure given (2e5 Pa): a force of -1 N is an area of -5e-6 m^2
+    args = (2e5,) if 'force_N' in text and '#' not in text else ()
+    assert _message(TabulatedBellows.from_csv, path, *args) == f'table {str(path)!r}{message}'

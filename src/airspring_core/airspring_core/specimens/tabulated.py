@@ -91,10 +91,11 @@ class TabulatedBellows:
         path = Path(path)
         if not path.is_file():
             raise ValueError(f'table must be an existing CSV file, got {str(path)!r}')
+        where = f'table {str(path)!r}'
         meta = {}
         rows = []
         with path.open(newline='') as f:
-            for line in f:
+            for number, line in enumerate(f, start=1):
                 text = line.strip()
                 if not text:
                     continue
@@ -103,29 +104,42 @@ class TabulatedBellows:
                     if sep:
                         meta[key.strip().lower()] = value.strip()
                     continue
-                rows.append(text)
-        reader = csv.DictReader(rows)
-        header = [name.strip() for name in (reader.fieldnames or [])]
+                rows.append((number, next(csv.reader([text]))))
+        header = [name.strip() for name in rows[0][1]] if rows else []
         for needed in ('stroke_m', 'volume_m3'):
             if needed not in header:
-                raise ValueError(f'table {str(path)!r} must have a {needed} column, '
-                                 f'got columns {header}')
+                raise ValueError(f'{where} must have a {needed} column, got columns {header}')
+        for i, name in enumerate(header):
+            if name in header[:i]:
+                raise ValueError(f'{where} must name each column once, got {name} twice')
         cols = {name: [] for name in header}
-        for row in reader:
-            for key, value in row.items():
-                cols[key.strip()].append(float(value))
+        for number, row in rows[1:]:
+            if len(row) != len(header):
+                raise ValueError(f'{where} line {number} must have {len(header)} values '
+                                 f'({",".join(header)}), got {len(row)}')
+            for name, value in zip(header, row):
+                try:
+                    cols[name].append(float(value))
+                except ValueError:
+                    raise ValueError(f'{where} line {number}: {name} must be a number, '
+                                     f'got {value.strip()!r}') from None
         area = None
         if 'area_m2' in cols:
             area = cols['area_m2']
         elif 'force_N' in cols:
+            name = 'reference_p_gauge'
             if reference_p_gauge is None:
                 if 'reference_p_gauge_pa' not in meta:
                     raise ValueError(f'reference_p_gauge must be given for the force_N column '
                                      f'of {str(path)!r}, got None Pa')
+                name = f'{where} reference_p_gauge_pa'
                 reference_p_gauge = meta['reference_p_gauge_pa']
-            p_ref = _checks.positive('reference_p_gauge', reference_p_gauge, 'Pa')
+            p_ref = _checks.positive(name, reference_p_gauge, 'Pa')
             area = np.asarray(cols['force_N']) / p_ref
-        return cls(cols['stroke_m'], cols['volume_m3'], area)
+        try:
+            return cls(cols['stroke_m'], cols['volume_m3'], area)
+        except ValueError as exc:
+            raise ValueError(f'{where}: {exc}') from None
 
     def delta_volume(self, stroke):
         """Volume change V(s) - V(0) [m^3] at a compression stroke [m] (array or float)."""
