@@ -63,6 +63,15 @@ def test_table_refusals_in_full(args, message):
     assert _message(TabulatedBellows, *args) == message
 
 
+def test_the_table_is_not_extrapolated():
+    # a table says nothing beyond its strokes: nan there, not a PCHIP extrapolation
+    t = TabulatedBellows(S, _quadratic(S))
+    outside = np.array([-0.021, 0.041])
+    for f in (t.delta_volume, t.dvolume_ds, t.area, t.darea_ds):
+        assert np.isnan(f(outside)).all(), f
+        assert np.isfinite(f(np.array(S))).all(), f
+
+
 def test_a_table_whose_end_slope_turns_refuses_the_area():
     # decreasing, but steeply curved: the edge's second-order difference turns positive
     msg = _message(TabulatedBellows, [0.0, 1.0, 2.0], [10.0, 1.0, 0.5])
@@ -141,6 +150,8 @@ def test_csv_metadata_keys_and_values(tmp_path):
      ' must name each column once, got stroke_m twice'),
     ('# reference_p_gauge_pa: lots\nstroke_m,volume_m3,force_N\n-0.02,0.0106,1\n0,0.01,1\n'
      '0.02,0.0094,1\n', " reference_p_gauge_pa must be a real number [Pa], got 'lots'"),
+    ('# reference_p_gauge_pa: 2e5 at 20:00\nstroke_m,volume_m3,force_N\n-0.02,0.0106,1\n0,0.01,1\n'
+     '0.02,0.0094,1\n', " reference_p_gauge_pa must be a real number [Pa], got '2e5 at 20:00'"),
     ('# reference_p_gauge_pa: 0\nstroke_m,volume_m3,force_N\n-0.02,0.0106,1\n0,0.01,1\n'
      '0.02,0.0094,1\n', ' reference_p_gauge_pa must be positive, got 0.0 Pa'),
     ('stroke_m,volume_m3\n0.02,0.0094\n0,0.01\n-0.02,0.0106\n',
