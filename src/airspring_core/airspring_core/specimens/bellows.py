@@ -10,6 +10,7 @@ Every spring has the interface :class:`Spring`; all methods accept a float or a 
 strokes and evaluate the batch as one numpy expression.
 """
 
+import functools
 import math
 from typing import Mapping, Protocol, runtime_checkable
 
@@ -511,22 +512,22 @@ def _gas(p: Mapping) -> dict:
                 gamma=p['gamma'])
 
 
-def _membrane(variant: str):
-    def build(p: Mapping) -> PneumaticSpring:
-        gas = _gas(p)
-        if variant == 'arc':
-            geometry = ArcBellows(p['meridian_radius'], p['ring_radius'])
-        else:
-            geometry = ToroidalBellows(p['meridian_radius'], p['ring_radius'], variant)
-        shell = (ShellStiffness(p['meridian_radius'], p['ring_radius']) if p['include_shell']
-                 else None)
-        return PneumaticSpring(geometry, shell=shell, **gas)
-    return build
+def _membrane(p: Mapping, variant: str) -> PneumaticSpring:
+    """The builder of the toroidal variants and the arc: a module-level function (not a closure
+    made at import), so that mutation testing reaches its body."""
+    gas = _gas(p)
+    if variant == 'arc':
+        geometry = ArcBellows(p['meridian_radius'], p['ring_radius'])
+    else:
+        geometry = ToroidalBellows(p['meridian_radius'], p['ring_radius'], variant)
+    shell = (ShellStiffness(p['meridian_radius'], p['ring_radius']) if p['include_shell']
+             else None)
+    return PneumaticSpring(geometry, shell=shell, **gas)
 
 
 for _name, _variant in (('membrane', 'membrane'), ('membrane_exact', 'membrane_exact'),
                         ('arc', 'arc'), ('membrane_as_printed', 'as_printed')):
-    register(_name, shell=True)(_membrane(_variant))
+    register(_name, shell=True)(functools.partial(_membrane, variant=_variant))
 
 
 @register('linear')
