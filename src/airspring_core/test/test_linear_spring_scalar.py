@@ -51,3 +51,14 @@ def test_non_finite_scalars_are_refused_as_before(bad):
         assert str(fast.value).startswith(f'{word} must be finite, got {bad}')
     with pytest.raises(ValueError, match=f'stroke must be finite, got {bad} m'):
         spring.pressure_gauge(bad)
+
+
+def test_the_array_path_returns_a_float_for_scalars_and_an_array_otherwise():
+    spring = bm.LinearSpring(31200.0)
+    zero_d = spring.force_at_pressure(np.float64(0.01), np.float64(2.0e5))
+    assert type(zero_d) is float and zero_d == 312.0
+    strokes = spring.force_at_pressure(np.array([0.01, -0.02]), np.float64(2.0e5))
+    assert isinstance(strokes, np.ndarray) and strokes.tolist() == [312.0, -624.0]
+    # a scalar stroke at several pressures: one force a pressure (the pressure has no effect)
+    pressures = spring.force_at_pressure(np.float64(0.01), np.array([1.0e5, 3.0e5]))
+    assert isinstance(pressures, np.ndarray) and pressures.tolist() == [312.0, 312.0]
