@@ -171,3 +171,52 @@ def test_a_rig_that_keeps_crashing_is_restarted_three_times_then_the_test_aborts
     assert 'Traceback' not in stderr
     if stdout.strip():
         assert json.loads(stdout)['final_state'] != 'DONE'
+
+
+def printed_eq27_peak(mass, damping, stiffness, force, dt, duration) -> float:
+    """Peak stroke [m] of a linear spring (R = K u, Eq. 24) under a step force, integrated with
+    De Melo et al.'s Eq. 27 *as printed* and their Eq. 26 updates, from rest with a0 = F/M:
+
+        (M + 0.25 dt² K) a1 = F - R0 - (C + dt K) v0 - 0.25 dt² M a0
+        v1 = v0 + 0.5 dt (a1 + a0),   u1 = u0 + 0.5 dt (v1 + v0)
+
+    The paper's equation transcribed as data, not the code's (corrected) scheme."""
+    u, v, a, peak = 0.0, 0.0, force / mass, 0.0
+    for _ in range(round(duration / dt)):
+        a1 = ((force - stiffness * u - (damping + dt * stiffness) * v - 0.25 * dt ** 2 * mass * a)
+              / (mass + 0.25 * dt ** 2 * stiffness))
+        v1 = v + 0.5 * dt * (a1 + a)
+        u, v, a = u + 0.5 * dt * (v1 + v), v1, a1
+        peak = max(peak, u)
+    return peak
+
+
+def step_response_peak(mass, damping, stiffness, force) -> float:
+    """Closed-form peak stroke [m] of an underdamped linear oscillator from rest under a step
+    force: F/K (1 + exp(-zeta pi / sqrt(1 - zeta²))), zeta = C / (2 sqrt(K M))."""
+    import math
+    zeta = damping / (2.0 * math.sqrt(stiffness * mass))
+    return force / stiffness * (1.0 + math.exp(-zeta * math.pi / math.sqrt(1.0 - zeta ** 2)))
+
+
+def test_the_printed_eq27_misses_the_damped_peak_that_the_corrected_form_hits():
+    """docs/newmark-derivation.md, "What the printed Eq. 27 gets wrong": on the damped Malmedahl
+    case (dt = 1 ms) the code's corrected form (4) gives the closed-form peak to the printed
+    0.001 mm, and the printed equation does not (it drops the C dt/2 terms)."""
+    from airspring_core.experiment import Experiment
+    from airspring_integrator import config
+
+    p = config.test_parameters('paper-malmedahl')
+    args = p['mass'], p['damping'], p['stiffness'], p['force']
+    exact = step_response_peak(*args)
+    code = float(Experiment(p).simulate().u.max())
+    printed_form = printed_eq27_peak(*args, p['dt'], p['duration'])
+    assert p['dt'] == 1e-3 and p['duration'] >= 0.5  # the peak is at pi/omega_d = 0.35 s
+    assert abs(code - exact) < 0.5e-6
+    assert exact - printed_form > 0.1e-3  # the printed form's peak is short by over 0.1 mm
+    # With C = 0 the printed form differs from (4) only in the 0.25 dt² term (M for K); on the
+    # same spring and mass, undamped, it too hits the closed-form peak to 0.001 mm: the 0.12 mm
+    # above are the missing damping terms.
+    undamped = args[0], 0.0, args[2], args[3]
+    assert abs(printed_eq27_peak(*undamped, p['dt'], p['duration'])
+               - step_response_peak(*undamped)) < 0.5e-6

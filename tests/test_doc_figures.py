@@ -420,3 +420,31 @@ def test_drift_check_paper_reproduction_figures_of_sec_2_3_and_5():
 
     t0, = _repro(r'2π√\(100/142,000\)\n?\s*= ([\d.]+) s truncated')
     assert_printed(t0, 2.0 * math.pi * math.sqrt(100.0 / 142_000.0), 'T0 at 142,000 N/m')
+
+
+def test_drift_check_newmark_derivation_printed_eq27_peaks():
+    """docs/newmark-derivation.md (and paper-reproduction.md Sec. 4): the damped Malmedahl
+    case's peak stroke with the paper's printed Eq. 27, with form (4) (the code) and exact.
+    The physics (printed form short, code on the closed form) is
+    tests/test_claims.py::test_the_printed_eq27_misses_the_damped_peak_that_the_corrected_form_hits."""
+    from test_claims import printed_eq27_peak, step_response_peak
+
+    from airspring_core.experiment import Experiment
+
+    doc = ' '.join((ROOT / 'docs' / 'newmark-derivation.md').read_text().split())
+    m = re.search(r'the printed form gives a peak stroke of ([\d.]+) mm\. Form \(4\) gives '
+                  r'([\d.]+) mm, and the exact value is ([\d.]+) mm', doc)
+    assert m, 'the sentence moved'
+    printed_text, code_text, exact_text = m.groups()
+    p = config.test_parameters('paper-malmedahl')
+    args = p['mass'], p['damping'], p['stiffness'], p['force']
+    printed_form = 1e3 * printed_eq27_peak(*args, p['dt'], p['duration'])
+    code = 1e3 * float(Experiment(p).simulate().u.max())
+    exact = 1e3 * step_response_peak(*args)
+    assert_printed(printed_text, printed_form, 'printed Eq. 27 peak')
+    assert_printed(code_text, code, 'form (4) peak')
+    assert_printed(exact_text, exact, 'exact peak')
+    repro_printed, repro_code = _repro(r'Eq\. 27 \(no C dt/2 terms, M instead of K\) gives a peak '
+                                       r'stroke of ([\d.]+) mm against ([\d.]+) mm')
+    assert_printed(repro_printed, printed_form, 'paper-reproduction: printed Eq. 27 peak')
+    assert_printed(repro_code, code, 'paper-reproduction: form (4) peak')
