@@ -425,8 +425,8 @@ def test_drift_check_paper_reproduction_figures_of_sec_2_3_and_5():
 def test_drift_check_newmark_derivation_printed_eq27_peaks():
     """docs/newmark-derivation.md (and paper-reproduction.md Sec. 4): the damped Malmedahl
     case's peak stroke with the paper's printed Eq. 27, with form (4) (the code) and exact.
-    The physics (printed form short, code on the closed form) is
-    tests/test_claims.py::test_the_printed_eq27_misses_the_damped_peak_that_the_corrected_form_hits."""
+    The physics (printed form short, code on the closed form) is tests/test_claims.py::
+    test_the_printed_eq27_misses_the_damped_peak_that_the_corrected_form_hits."""
     from test_claims import printed_eq27_peak, step_response_peak
 
     from airspring_core.experiment import Experiment

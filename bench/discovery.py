@@ -1,0 +1,222 @@
+"""How long discovery takes: from starting two rclpy processes to a matched publisher/subscriber.
+
+Each repeat claims a free ROS domain, starts a talker and a listener process at the same moment
+(or the listener `--stagger` seconds later) and records, in each process, the wall-clock time (CLOCK_REALTIME, shared by the processes and
+the namespaces of one machine) when
+
+    imported   `rclpy` and the message package are imported (Python start-up),
+    node       its node and its publisher/subscription exist (the DDS participant is up),
+    matched    its publisher sees a subscription / its subscription sees a publisher,
+    first      (listener) the first message arrived (the talker publishes every 10 ms).
+
+It prints, per repeat, the time from the start of the processes (the talker's, with
+`--stagger`) to both sides matched (`start_to_matched`), the time from the later of the two
+nodes to both matched (`node_to_matched`, discovery itself) and to the first message, and
+each side's match after the listener's node. It is a benchmark, not a test: it asserts nothing.
+
+    cd /work/main && . ./env.sh && python bench/discovery.py     # both set-ups, 5 repeats
+    python bench/discovery.py --setup two-hosts --repeats 10
+    python bench/discovery.py --stagger 2      # the listener joins 2 s after the talker
+
+Set-ups (docs/lab-network.md):
+
+    one-host    both processes on this host, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (what
+                `airspring run` and the test suite use)
+    two-hosts   two network namespaces joined by a veth pair (root and iproute2 needed), each
+                process in one, LOCALHOST + ROS_STATIC_PEERS=<the other> + UDPv4 only: the
+                static-peers configuration recommended for lab PCs
+
+The last line of output is one JSON object: per set-up the repeats' figures, their median and
+maximum (and, two-hosts, the bytes that crossed the veth), the load average before the first
+and after the last repeat, and `cpus`.
+"""
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+
+T0 = time.time()  # as early as possible in the role process: before importing rclpy
+
+
+def role(kind: str, seconds: float) -> None:
+    """Talk or listen on `discovery_probe` until matched (and, for the listener, the first
+    message), at most `seconds`; print one JSON line of the times."""
+    import rclpy
+    from std_msgs.msg import UInt32
+    times = {'process': T0, 'imported': time.time()}
+    rclpy.init()
+    node = rclpy.create_node(f'discovery_{kind}')
+    got = []
+    if kind == 'talk':
+        pub = node.create_publisher(UInt32, 'discovery_probe', 10)
+        node.create_timer(0.01, lambda: pub.publish(UInt32(data=len(got))))
+        matched = pub.get_subscription_count
+    else:
+        sub = node.create_subscription(UInt32, 'discovery_probe',
+                                       lambda m: got.append(time.time()), 10)
+        matched = sub.get_publisher_count
+    times['node'] = time.time()
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.001)
+        if 'matched' not in times and matched() > 0:
+            times['matched'] = time.time()
+        if 'matched' in times and (kind == 'talk' or got):
+            break
+    if got:
+        times['first'] = got[0]
+    if kind == 'talk':  # keep publishing until the listener, done, has gone (at most 5 s)
+        end = time.monotonic() + min(seconds, 5.0)
+        while time.monotonic() < end and matched() > 0:
+            rclpy.spin_once(node, timeout_sec=0.01)
+    print(json.dumps(times), flush=True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def sh(*cmd, check=True):
+    return subprocess.run(cmd, capture_output=True, text=True, check=check, timeout=30)
+
+
+class TwoHosts:
+    """Two network namespaces joined by a veth pair, named after the claimed domain."""
+
+    def __init__(self, domain: int):
+        self.ns = {s: f'asdisc{domain}{s}' for s in 'ab'}
+        self.dev = {s: f'asdv{domain}{s}' for s in 'ab'}
+        self.ip = {s: f'10.234.{domain}.{i}' for i, s in ((1, 'a'), (2, 'b'))}
+
+    def __enter__(self):
+        self.__exit__()
+        for s in 'ab':
+            sh('ip', 'netns', 'add', self.ns[s])
+        sh('ip', 'link', 'add', self.dev['a'], 'type', 'veth', 'peer', 'name', self.dev['b'])
+        for s in 'ab':
+            sh('ip', 'link', 'set', self.dev[s], 'netns', self.ns[s])
+            sh('ip', '-n', self.ns[s], 'addr', 'add', f'{self.ip[s]}/24', 'dev', self.dev[s])
+            sh('ip', '-n', self.ns[s], 'link', 'set', 'lo', 'up')
+            sh('ip', '-n', self.ns[s], 'link', 'set', self.dev[s], 'up')
+        return self
+
+    def __exit__(self, *exc):
+        for s in 'ab':
+            sh('ip', 'netns', 'del', self.ns[s], check=False)
+
+    def rx_bytes(self, side: str) -> int:
+        """Bytes received on `side`'s veth: the traffic that crossed the link."""
+        return int(sh('ip', 'netns', 'exec', self.ns[side], 'cat',
+                      f'/sys/class/net/{self.dev[side]}/statistics/rx_bytes').stdout)
+
+    def command(self, side: str, env: dict) -> tuple:
+        other = 'b' if side == 'a' else 'a'
+        env = dict(env, ROS_STATIC_PEERS=self.ip[other], FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
+        return ['ip', 'netns', 'exec', self.ns[side]], env
+
+
+def one_repeat(setup: str, seconds: float, stagger: float = 0.0) -> dict:
+    from airspring_integrator.isolation import claim_domain
+    claim = claim_domain()
+    try:
+        env = claim.env(localhost_only=True)
+        env.pop('ROS_STATIC_PEERS', None)
+        hosts = TwoHosts(claim.domain_id) if setup == 'two-hosts' else None
+        if hosts:
+            hosts.__enter__()
+        try:
+            cmds = {}
+            for side, kind in (('a', 'listen'), ('b', 'talk')):
+                prefix, side_env = hosts.command(side, env) if hosts else ([], env)
+                cmds[kind] = (prefix + [sys.executable, __file__, '--role', kind,
+                                        '--seconds', str(seconds)], side_env)
+            t0 = time.time()
+            procs = {}
+            for k in ('talk', 'listen'):
+                c, e = cmds[k]
+                procs[k] = subprocess.Popen(c, env=e, stdout=subprocess.PIPE, text=True)
+                if k == 'talk' and stagger:
+                    time.sleep(stagger)
+            out = {k: p.communicate(timeout=seconds + 60)[0] for k, p in procs.items()}
+            link_bytes = hosts.rx_bytes('a') + hosts.rx_bytes('b') if hosts else None
+        finally:
+            if hosts:
+                hosts.__exit__()
+    finally:
+        claim.release()
+    times = {k: json.loads(v.strip().splitlines()[-1]) for k, v in out.items()}
+    if any('matched' not in t for t in times.values()) or 'first' not in times['listen']:
+        return {'matched': False, 'times': times}
+    both_matched = max(t['matched'] for t in times.values())
+    both_nodes = max(t['node'] for t in times.values())
+    return {'matched': True,
+            'start_to_matched': both_matched - t0,
+            'start_to_nodes': both_nodes - t0,
+            'node_to_matched': both_matched - both_nodes,
+            'node_to_first_message': times['listen']['first'] - both_nodes,
+            'talker_matched_after_listener_node': times['talk']['matched']
+            - times['listen']['node'],
+            'listener_matched_after_listener_node': times['listen']['matched']
+            - times['listen']['node'],
+            'link_bytes': link_bytes}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--setup', default='one-host,two-hosts',
+                        help='comma-separated: one-host, two-hosts (default both)')
+    parser.add_argument('--repeats', type=int, default=5)
+    parser.add_argument('--seconds', type=float, default=30.0,
+                        help='give up on a repeat after this long [s]')
+    parser.add_argument('--stagger', type=float, default=0.0,
+                        help='start the listener this long after the talker [s] (default 0)')
+    parser.add_argument('--role', choices=('talk', 'listen'), help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.role:
+        role(args.role, args.seconds)
+        return
+    setups = args.setup.split(',')
+    if 'two-hosts' in setups and os.geteuid() != 0:
+        raise SystemExit('two-hosts needs root (network namespaces); use --setup one-host')
+    result = {'cpus': os.cpu_count(), 'date': time.strftime('%Y-%m-%d %H:%M'),
+              'repeats': args.repeats, 'stagger': args.stagger,
+              'loadavg_start': os.getloadavg()}
+    print(f'load average at start: {result["loadavg_start"]}', flush=True)
+    for setup in setups:
+        runs = []
+        for n in range(args.repeats):
+            r = one_repeat(setup, args.seconds, args.stagger)
+            runs.append(r)
+            if r['matched']:
+                print(f'{setup} #{n + 1}: start->matched {r["start_to_matched"]:.3f} s, '
+                      f'start->nodes {r["start_to_nodes"]:.3f} s, nodes->matched '
+                      f'{r["node_to_matched"]:.3f} s, nodes->first message '
+                      f'{r["node_to_first_message"]:.3f} s (talker matched '
+                      f'{r["talker_matched_after_listener_node"]:+.3f} s, listener '
+                      f'{r["listener_matched_after_listener_node"]:+.3f} s after the '
+                      'listener\'s node)'
+                      + (f', {r["link_bytes"]} bytes over the veth' if r['link_bytes'] else ''),
+                      flush=True)
+            else:
+                print(f'{setup} #{n + 1}: not matched within {args.seconds} s', flush=True)
+        ok = [r for r in runs if r['matched']]
+        summary = {'unmatched': len(runs) - len(ok)}
+        if setup == 'two-hosts':
+            summary['link_bytes'] = [r['link_bytes'] for r in ok]
+        for key in ('start_to_matched', 'start_to_nodes', 'node_to_matched',
+                    'node_to_first_message', 'talker_matched_after_listener_node',
+                    'listener_matched_after_listener_node'):
+            values = [r[key] for r in ok]
+            summary[key] = [round(v, 4) for v in values]
+            if values:
+                summary[key + '_median'] = round(statistics.median(values), 4)
+                summary[key + '_max'] = round(max(values), 4)
+        result[setup] = summary
+    result['loadavg_end'] = os.getloadavg()
+    print(json.dumps(result))
+
+
+if __name__ == '__main__':
+    main()
