@@ -1,8 +1,8 @@
 """How long discovery takes: from starting two rclpy processes to a matched publisher/subscriber.
 
 Each repeat claims a free ROS domain, starts a talker and a listener process at the same moment
-(or the listener `--stagger` seconds later) and records, in each process, the wall-clock time (CLOCK_REALTIME, shared by the processes and
-the namespaces of one machine) when
+(or the listener `--stagger` seconds later) and records, in each process, the wall-clock time
+(CLOCK_REALTIME, shared by the processes and the namespaces of one machine) when
 
     imported   `rclpy` and the message package are imported (Python start-up),
     node       its node and its publisher/subscription exist (the DDS participant is up),
