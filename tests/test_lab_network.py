@@ -52,20 +52,15 @@ def probe(domain, discovery_range):
 
 
 def claim(domain, wait=60.0):
-    """Claim exactly `domain` (no other airspring test may be on it meanwhile)."""
+    """Claim exactly `domain` (no other airspring run or test may be on it meanwhile)."""
     deadline = time.monotonic() + wait
     while True:
         try:
-            got = claim_domain(domain)
+            return claim_domain(domain)  # the first free id at or after `domain`: LAST_DOMAIN
         except RuntimeError:
-            got = None
-        if got is not None and got.domain_id == domain:
-            return got
-        if got is not None:
-            got.release()
-        if time.monotonic() > deadline:
-            pytest.fail(f'ROS domain {domain} stayed claimed by another run for {wait} s')
-        time.sleep(0.5)
+            if time.monotonic() > deadline:
+                pytest.fail(f'ROS domain {domain} stayed claimed by another run for {wait} s')
+            time.sleep(0.5)
 
 
 @pytest.mark.parametrize('discovery_range', ['LOCALHOST', 'SUBNET'])
@@ -75,8 +70,9 @@ def test_domain_232_starts_and_listens_on_the_well_known_ports(discovery_range):
     only with SUBNET (the doc's table: "discovery multicast (SUBNET only)"), never on the
     user-data multicast port."""
     d = 232
-    assert d == LAST_DOMAIN
+    assert d == LAST_DOMAIN  # so claim_domain(d) can only give d
     held = claim(d)
+    assert held.domain_id == d
     try:
         out = probe(d, discovery_range)
     finally:
