@@ -34,8 +34,11 @@ def defined_names(rel: str) -> set:
 
 
 def sources():
+    """The project's Python files: not caches, nor mutmut's copy of the core (`mutants/`,
+    git-ignored, left by `make mutation`)."""
     return sorted(p.relative_to(ROOT).as_posix() for d in ('src', 'bench', 'tests')
-                  for p in (ROOT / d).rglob('*.py') if '__pycache__' not in p.parts)
+                  for p in (ROOT / d).rglob('*.py')
+                  if '__pycache__' not in p.parts and 'mutants' not in p.parts)
 
 
 # Every node and tool that answers a step.

@@ -100,22 +100,36 @@ class EnergyBalance:
     formula: :func:`energy_balance` and the lockstep loop both step it).
 
     error = (W_in - T - D - E_K - W_r) / max |W_in| so far [1], with W_in = sum of
-    (f_n + f_n+1)/2 . du, T = v' M v / 2 (from its initial value), D = sum of
+    (f_n + f_n+1)/2 . du, T = v' M v / 2 + c a' M a / 2 (from its initial value), D = sum of
     du' C (v_n + v_n+1)/2, E_K = u' K u / 2 (numerical springs, from its initial value),
     W_r = sum of (r_n + r_n+1)/2 . ds with the committed specimen forces and strokes
     s = L u. ``static`` (k,) [N], the static specimen loads, is taken from both f (as
     L^T static) and r, so the weights do not count as input. Trapezoidal increments: the
     average-acceleration rule balances exactly. 0 while no work has been put in.
 
+    ``algorithmic`` c = (beta - 1/4) dt^2 [s^2] is the Newmark scheme's own stored energy
+    (gamma = 1/2; :func:`airspring_core.schemes.algorithmic_energy`): its update
+    du = dt (v_n + v_n+1)/2 + (beta - 1/4) dt^2 (a_n+1 - a_n) makes T + c a' M a / 2 the
+    kinetic term that balances exactly with any restoring forces (docs/newmark-derivation.md,
+    "Energy balance"); c = 0 for the average-acceleration rule, -dt^2/4 for the central
+    difference (explicit_newmark), whose plain T is off by O(omega dt)^2 from step 1 on. With
+    c != 0 the accelerations a (n,) [m/s^2] are passed too.
+
     :param structure: the virtual structure (M, C, K, L, f(t))
     :param t0, u0, v0, r0: the initial time [s], DOF displacements and velocities (n,) [m, m/s]
         and specimen forces (k,) [N]
+    :param a0: the initial DOF accelerations (n,) [m/s^2] (needed when ``algorithmic`` != 0)
     """
 
     scalar_path = True  # (False: numpy for one DOF too, the reference of the scalar path)
 
-    def __init__(self, structure, t0, u0, v0, r0, static: Optional[Sequence[float]] = None):
+    def __init__(self, structure, t0, u0, v0, r0, static: Optional[Sequence[float]] = None,
+                 a0=None, algorithmic: float = 0.0):
         self.structure = structure
+        self._c = float(algorithmic)
+        if self._c != 0.0 and a0 is None:
+            raise ValueError('EnergyBalance: algorithmic = '
+                             f'{self._c:g} s^2 needs the accelerations a0 [m/s^2]')
         self._static = None if static is None else np.asarray(static, dtype=float)
         # One DOF and one specimen (the SDOF of the lockstep loop, every step): the same
         # arithmetic on floats, bit for bit (test_energy_scalar_path), without numpy's cost
@@ -127,7 +141,8 @@ class EnergyBalance:
             if self._static is not None:
                 self._one += (float(self._static.reshape(1)[0]),)
         self._t, self._u, self._v, self._f, self._r = self._row(t0, u0, v0, r0)
-        self._e0 = self._stored(self._u, self._v)
+        self._stored_algorithmic = self._algorithmic(a0)  # c a' M a / 2 of the last step [J]
+        self._e0 = self._stored(self._u, self._v) + self._stored_algorithmic
         self.w_in = self.dissipated = self.w_r = self.scale = 0.0
         self.error = 0.0
 
@@ -160,9 +175,22 @@ class EnergyBalance:
         s = self.structure
         return 0.5 * float(v @ s.mass @ v) + 0.5 * float(u @ s.stiffness @ u)
 
-    def add(self, t, u, v, r) -> float:
-        """Take the committed step at time t [s] (u, v (n,), r (k,)); returns its error [1]."""
+    def _algorithmic(self, a) -> float:
+        """c a' M a / 2 [J] (0 when c = 0)."""
+        if self._c == 0.0:
+            return 0.0
+        a = np.asarray(a, dtype=float).reshape(self.structure.n_dofs)
+        return 0.5 * self._c * float(a @ self.structure.mass @ a)
+
+    def add(self, t, u, v, r, a=None) -> float:
+        """Take the committed step at time t [s] (u, v (n,), r (k,); a (n,) when the balance
+        has an algorithmic term); returns its error [1]."""
         s = self.structure
+        if self._c != 0.0:
+            if a is None:
+                raise ValueError('EnergyBalance.add: the accelerations a [m/s^2] are needed '
+                                 f'(algorithmic = {self._c:g} s^2)')
+            self._stored_algorithmic = self._algorithmic(a)
         t, u, v, f, r = self._row(t, u, v, r)
         if self._one is not None:
             _, c, _, coupling = self._one[:4]
@@ -178,7 +206,10 @@ class EnergyBalance:
         return self._close(t, u, v, f, r)
 
     def _close(self, t, u, v, f, r) -> float:
-        residual = self.w_in - (self._stored(u, v) - self._e0) - self.dissipated - self.w_r
+        stored = self._stored(u, v)
+        if self._c != 0.0:
+            stored += self._stored_algorithmic
+        residual = self.w_in - (stored - self._e0) - self.dissipated - self.w_r
         self.scale = max(self.scale, abs(self.w_in))
         self.error = residual / self.scale if self.scale > 0.0 else 0.0
         self._t, self._u, self._v, self._f, self._r = t, u, v, f, r
@@ -192,13 +223,19 @@ def _one_float(x) -> float:
     return float(np.asarray(x, dtype=float).reshape(1)[0])
 
 
-def energy_balance(structure, run, static: Optional[Sequence[float]] = None) -> np.ndarray:
-    """Energy balance error (N+1,) [1] of a run (t, u, v, r), step by step by
-    :class:`EnergyBalance`."""
+def energy_balance(structure, run, static: Optional[Sequence[float]] = None,
+                   algorithmic: float = 0.0) -> np.ndarray:
+    """Energy balance error (N+1,) [1] of a run (t, u, v, r; and a when ``algorithmic``, the
+    scheme's c [s^2], is not 0), step by step by :class:`EnergyBalance`."""
     t = np.asarray(run.t, dtype=float)
     u, v, r = (np.asarray(x, dtype=float).reshape(len(t), -1) for x in (run.u, run.v, run.r))
-    balance = EnergyBalance(structure, t[0], u[0], v[0], r[0], static)
-    return np.array([0.0] + [balance.add(t[i], u[i], v[i], r[i]) for i in range(1, len(t))])
+    if algorithmic == 0.0:
+        balance = EnergyBalance(structure, t[0], u[0], v[0], r[0], static)
+        return np.array([0.0] + [balance.add(t[i], u[i], v[i], r[i]) for i in range(1, len(t))])
+    a = np.asarray(run.a, dtype=float).reshape(len(t), -1)
+    balance = EnergyBalance(structure, t[0], u[0], v[0], r[0], static, a[0], algorithmic)
+    return np.array([0.0] + [balance.add(t[i], u[i], v[i], r[i], a[i])
+                             for i in range(1, len(t))])
 
 
 def tracking_error(command, measured, names: Sequence[str]) -> Dict[str, Dict[str, float]]:
@@ -226,8 +263,8 @@ def quality_figures(energy, command, measured, names: Sequence[str]) -> Dict[str
             'tracking_error_nrms': tracking['nrms'], 'tracking_error_peak': tracking['peak']}
 
 
-def run_quality(structure, run, static=None) -> Dict[str, object]:
+def run_quality(structure, run, static=None, algorithmic: float = 0.0) -> Dict[str, object]:
     """Energy balance error as NRMS and peak, and the tracking error per specimen, of a run
-    (:func:`quality_figures`)."""
-    return quality_figures(energy_balance(structure, run, static), run.command, run.measured,
-                           structure.specimens)
+    (:func:`quality_figures`; ``algorithmic`` as in :class:`EnergyBalance`)."""
+    return quality_figures(energy_balance(structure, run, static, algorithmic), run.command,
+                           run.measured, structure.specimens)

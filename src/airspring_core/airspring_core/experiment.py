@@ -16,7 +16,7 @@ import numpy as np
 
 from airspring_core.comfort import run_quality, vehicle_metrics
 from airspring_core.loads import make_load
-from airspring_core.schemes import make_scheme
+from airspring_core.schemes import SCHEMES, algorithmic_energy, make_scheme
 from airspring_core.schemes.newmark import NewmarkStepper
 from airspring_core.simulation import run_scheme, simulate
 from airspring_core.specimens.bellows import make_spring
@@ -91,9 +91,13 @@ class Experiment:
         def one(x):
             return np.asarray(x, dtype=float).reshape(-1, 1)
         structure = sdof({'mass': self.mass, 'damping': self.damping}, self.load)
-        run = SimpleNamespace(t=series.t, u=one(series.u), v=one(series.v), r=one(series.r),
-                              command=one(series.u), measured=one(series.u))
-        return run_quality(structure, run)
+        run = SimpleNamespace(t=series.t, u=one(series.u), v=one(series.v), a=one(series.a),
+                              r=one(series.r), command=one(series.u), measured=one(series.u))
+        return run_quality(structure, run, algorithmic=self.algorithmic_energy())
+
+    def algorithmic_energy(self) -> float:
+        """The case's scheme's stored-energy factor c [s^2] (schemes.algorithmic_energy)."""
+        return algorithmic_energy(SCHEMES[self.params.get('scheme', 'newmark')], self.dt)
 
     def simulate(self):
         """The pure numerical solution: Newmark with the spring model as the specimen."""
@@ -230,6 +234,10 @@ class StructureExperiment:
         k = np.array([self.stiffness(s)[0] for s in run.measured])
         return Series(run.t, run.u[:, 0], run.v[:, 0], run.a[:, 0], run.r[:, 0], k)
 
+    def algorithmic_energy(self) -> float:
+        """The case's scheme's stored-energy factor c [s^2] (schemes.algorithmic_energy)."""
+        return algorithmic_energy(SCHEMES[self.params['scheme']], self.params['dt'])
+
     def figures(self, run) -> dict:
         """The suspension engineer's figures (vehicles), the energy balance and tracking errors,
         the static load check, and the run's status, JSON-ready."""
@@ -242,7 +250,7 @@ class StructureExperiment:
                                                             self.vehicle.static_spring_load)))
         out['spring_static_force'] = dict(zip(names, map(float, self.preload)))
         out['p0_gauge'] = dict(zip(names, map(float, self.p0_gauge)))
-        out.update(run_quality(self.structure, run))
+        out.update(run_quality(self.structure, run, algorithmic=self.algorithmic_energy()))
         ratio = run.stability_ratio
         out['stability_ratio_peak'] = (float(np.nanmax(ratio)) if np.any(np.isfinite(ratio))
                                        else None)

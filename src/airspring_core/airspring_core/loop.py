@@ -34,6 +34,7 @@ from airspring_core.experiment import Experiment, StructureExperiment
 from airspring_core.interlock import LIMITS  # (parameter, unit), shared with the rig side
 from airspring_core.interlock import TEST_LIMITS  # the integrator's own: max_energy_error
 from airspring_core.parameters import VEHICLE_PARAMETERS
+from airspring_core.schemes import algorithmic_energy
 
 UNITS = dict(LIMITS + TEST_LIMITS)
 _DEFAULTS = {p.name: p.default for p in VEHICLE_PARAMETERS
@@ -182,13 +183,11 @@ class _Sdof:
     @staticmethod
     def energy(stepper) -> EnergyBalance:
         """The energy balance of the stepper's structure from its initial state."""
-        st = stepper.scheme.state
-        return EnergyBalance(stepper.scheme.structure, st.t, st.u, st.v, st.r)
+        return _Structure.energy(stepper.scheme)
 
     @staticmethod
     def balance(stepper, energy: EnergyBalance) -> float:
-        st = stepper.scheme.state
-        return energy.add(st.t, st.u, st.v, st.r)
+        return _Structure.balance(stepper.scheme, energy)
 
 
 class _Structure:
@@ -231,13 +230,16 @@ class _Structure:
 
     @staticmethod
     def energy(scheme) -> EnergyBalance:
+        """The energy balance of the scheme's structure from its initial state, with the
+        scheme's own stored energy (schemes.algorithmic_energy)."""
         st = scheme.state
-        return EnergyBalance(scheme.structure, st.t, st.u, st.v, st.r)
+        return EnergyBalance(scheme.structure, st.t, st.u, st.v, st.r, a0=st.a,
+                             algorithmic=algorithmic_energy(scheme, scheme.dt))
 
     @staticmethod
     def balance(scheme, energy: EnergyBalance) -> float:
         st = scheme.state
-        return energy.add(st.t, st.u, st.v, st.r)
+        return energy.add(st.t, st.u, st.v, st.r, st.a)
 
 
 def _as_rows(values, n: int, k: int, what: str) -> np.ndarray:

@@ -50,6 +50,20 @@ class Scheme(Protocol):
 SCHEMES: Dict[str, type] = {}
 
 
+def algorithmic_energy(scheme, dt: float) -> float:
+    """c = (beta - 1/4) dt^2 [s^2] of a Newmark scheme with gamma = 1/2 (a class or an instance
+    with attributes ``beta`` and ``gamma``): the factor of the stored energy c a' M a / 2 that
+    its displacement update adds to the kinetic energy, so that the energy balance
+    (:class:`airspring_core.comfort.EnergyBalance`) closes exactly (docs/newmark-derivation.md,
+    "Energy balance"). 0 for the average-acceleration rule and for a scheme that declares no
+    beta, or whose gamma is not 1/2 (alpha-OS with alpha < 0: its numerical damping is what its
+    balance shows)."""
+    beta, gamma = getattr(scheme, 'beta', None), getattr(scheme, 'gamma', None)
+    if beta is None or gamma != 0.5:
+        return 0.0
+    return (float(beta) - 0.25) * float(dt) ** 2
+
+
 def register(name: str):
     """Class decorator: add a scheme to :data:`SCHEMES` under ``name``."""
     def decorate(cls):

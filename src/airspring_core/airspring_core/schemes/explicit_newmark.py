@@ -33,6 +33,7 @@ class ExplicitNewmark:
     """
 
     name = 'explicit_newmark'
+    beta, gamma = 0.0, 0.5  # the Newmark parameters of the central difference
 
     def __init__(self, structure: Structure, dt: float, k_initial, u0=None, v0=None, r0=None,
                  min_increment: float = 1e-6):
