@@ -167,6 +167,6 @@ def test_bad_csv_content_is_refused_naming_the_file_line_and_column(tmp_path, te
     (line numbers count the comment and blank lines)."""
     path = tmp_path / 'bad.csv'
     path.write_text(text)
-    # the force_N table's reference pressure given (2e5 Pa): a force of -1 N is an area of -5e-6 m^2
+    # the force_N table given its reference pressure (2e5 Pa): -1 N is an area of -5e-6 m^2
     args = (2e5,) if 'force_N' in text and '#' not in text else ()
     assert _message(TabulatedBellows.from_csv, path, *args) == f'table {str(path)!r}{message}'
