@@ -308,3 +308,40 @@ def test_tracking_error_of_a_constant_command_is_zero_and_silent(miss):
         warnings.simplefilter('error')
         q = tracking_error(command, command - miss, ['x'])
     assert q == {'nrms': {'x': 0.0}, 'peak': {'x': pytest.approx(miss, rel=1e-12)}}
+
+
+def test_float32_records_give_the_float64_figures():
+    # A record read as float32 (a message's float32 fields) gives the figures of its values
+    # in float64: every input is cast before any arithmetic (a float32 span, residual or
+    # sum of squares would round at 1e-7)
+    rng = np.random.default_rng(6)
+    command = rng.standard_normal((50, 2)).astype(np.float32)
+    measured = (command + 1e-3 * rng.standard_normal((50, 2))).astype(np.float32)
+    energy = rng.standard_normal(50).astype(np.float32)
+    q32 = quality_figures(energy, command, measured, ['p', 'q'])
+    q64 = quality_figures(energy.astype(float), command.astype(float), measured.astype(float),
+                          ['p', 'q'])
+    for key in ('energy_error_nrms', 'energy_error_peak'):
+        assert q32[key] == pytest.approx(q64[key], rel=1e-14)
+    for key in ('tracking_error_nrms', 'tracking_error_peak'):
+        for name in ('p', 'q'):
+            assert q32[key][name] == pytest.approx(q64[key][name], rel=1e-14)
+    # the balance's array path: u, v, r of two DOFs and specimens, no static loads
+    s = TWO['structure']()
+    u, v, r = (rng.standard_normal((2, 2)).astype(np.float32) for _ in range(3))
+
+    def one_step(cast):
+        b = EnergyBalance(s, 0.0, cast(u[0]), cast(v[0]), cast(r[0]))
+        return b.add(0.01, cast(u[1]), cast(v[1]), cast(r[1]))
+    assert one_step(lambda x: x) == pytest.approx(one_step(lambda x: x.astype(float)),
+                                                  rel=1e-14)
+    # a float32 time record: the load is evaluated at the float64 times
+    m, k, dt = 50.0, 31200.0, 1e-3
+    load = lambda t: 1000.0 + 600.0 * math.sin(40.0 * t)  # noqa: E731
+    t, u, v, a, r = _central_difference(m, k, load, dt, 400, 0.01, 0.2)
+    t32 = t.astype(np.float32)
+    error32 = energy_balance(sdof({'mass': m}, load),
+                             types.SimpleNamespace(t=t32, u=u, v=v, a=a, r=r))
+    error64 = energy_balance(sdof({'mass': m}, load),
+                             types.SimpleNamespace(t=t32.astype(float), u=u, v=v, a=a, r=r))
+    np.testing.assert_allclose(error32, error64, rtol=1e-14, atol=1e-18)
