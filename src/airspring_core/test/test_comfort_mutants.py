@@ -326,8 +326,11 @@ def test_float32_records_give_the_float64_figures():
     for key in ('tracking_error_nrms', 'tracking_error_peak'):
         for name in ('p', 'q'):
             assert q32[key][name] == pytest.approx(q64[key][name], rel=1e-14)
-    # the balance's array path: u, v, r of two DOFs and specimens, no static loads
-    s = TWO['structure']()
+    # the balance's array path: u, v, r of two damped DOFs and two specimens, no static loads
+    s = Structure(mass=np.diag([2.0, 1.0]), damping=np.diag([30.0, 10.0]),
+                  stiffness=np.diag([100.0, 50.0]), coupling=np.eye(2),
+                  load=lambda t: np.array([3.0, 5.0]), dofs=('a', 'b'), specimens=('p', 'q'),
+                  name='two, damped')
     u, v, r = (rng.standard_normal((2, 2)).astype(np.float32) for _ in range(3))
 
     def one_step(cast):
