@@ -331,7 +331,12 @@ def test_float32_records_give_the_float64_figures():
                   stiffness=np.diag([100.0, 50.0]), coupling=np.eye(2),
                   load=lambda t: np.array([3.0, 5.0]), dofs=('a', 'b'), specimens=('p', 'q'),
                   name='two, damped')
-    u, v, r = (rng.standard_normal((2, 2)).astype(np.float32) for _ in range(3))
+    u, v, r = (np.array(x, dtype=np.float32) for x in ([[0.1, 3.7], [7.3, 0.013]],
+                                                       [[0.3, 2.9], [5.1, 0.071]],
+                                                       [[1.7, 0.37], [0.019, 9.1]]))
+    for x in (u, v, r):  # values whose float32 sums and differences round
+        assert np.all(x[1] + x[0] != x[1].astype(float) + x[0].astype(float))
+        assert np.all(x[1] - x[0] != x[1].astype(float) - x[0].astype(float))
 
     def one_step(cast):
         b = EnergyBalance(s, 0.0, cast(u[0]), cast(v[0]), cast(r[0]))
