@@ -1,0 +1,245 @@
+"""schemes/newmark.py's refusals, word for word (the parameter, the value and the unit), and the
+stepper's arguments carried through to the scheme it builds (the survivors of the mutation run
+of schemes/newmark.py, docs/testing.md): v0 against the trapezoidal rule's closed-form free
+vibration, t0, the Eq. 22 guards and their default, alpha-OS's alpha and min_increment, and the
+n-DOF scheme's commit and model tangent refusals, scalar forms and copies."""
+
+import math
+import re
+
+import numpy as np
+from numpy.testing import assert_array_equal
+import pytest
+
+from airspring_core.schemes.newmark import NewmarkScheme, NewmarkStepper
+from airspring_core.structures import sdof
+
+M, K, DT, F0 = 50.0, 2e5, 1e-3, 1e4
+
+
+def exactly(message):
+    return '^' + re.escape(message) + '$'
+
+
+def constant(t):
+    return F0
+
+
+def linear(u):
+    return K * u
+
+
+# --- the SDOF stepper's arguments ------------------------------------------------------------
+
+@pytest.mark.parametrize('change, message', [
+    (dict(mass=0.0), 'mass must be positive, got 0.0 kg'),
+    (dict(damping=-1.0), 'damping must be non-negative, got -1.0 N s/m'),
+    (dict(dt=-0.001), 'dt must be positive, got -0.001 s'),
+    (dict(k_initial=math.inf), 'k_initial must be finite, got inf N/m'),
+    (dict(u0=math.nan), 'u0 must be finite, got nan m'),
+    (dict(v0=math.nan), 'v0 must be finite, got nan m/s'),
+    (dict(v0=-math.inf), 'v0 must be finite, got -inf m/s'),
+    (dict(v0='fast'), "v0 must be a real number [m/s], got 'fast'"),
+    (dict(r0=math.inf), 'r0 must be finite, got inf N'),
+    (dict(r0=[1.0]), 'r0 must be a real number [N], got [1.0]'),
+    (dict(t0=math.nan), 't0 must be finite, got nan s'),
+    (dict(t0='now'), "t0 must be a real number [s], got 'now'"),
+    (dict(t_end=-math.inf), 't_end must be finite, got -inf s'),
+    (dict(t_end='soon'), "t_end must be a real number [s], got 'soon'"),
+])
+def test_each_argument_refusal_names_the_parameter_the_value_and_the_unit(change, message):
+    kwargs = dict(mass=M, damping=0.0, dt=DT, load=constant, k_initial=K)
+    kwargs.update(change)
+    with pytest.raises(ValueError, match=exactly(message)):
+        NewmarkStepper(**kwargs)
+
+
+def test_v0_gives_the_trapezoidal_rule_s_free_vibration():
+    # Undamped, linear, u0 = 0: in (omega u, v) average acceleration is the Cayley map of the
+    # rotation, a rotation by theta = 2 atan(omega dt / 2) per step, so
+    # u_n = v0 / omega sin(n theta) and v_n = v0 cos(n theta) exactly (up to rounding).
+    v0 = 0.3
+    st = NewmarkStepper(M, 0.0, DT, lambda t: 0.0, K, v0=v0)
+    assert st.state.v == v0 and st.state.a == 0.0 and st.state.u == 0.0
+    omega = math.sqrt(K / M)
+    theta = 2.0 * math.atan(0.5 * omega * DT)
+    for n in range(1, 201):
+        s = st.step(linear)
+        assert s.u == pytest.approx(v0 / omega * math.sin(n * theta), abs=1e-14 * v0 / omega)
+        assert s.v == pytest.approx(v0 * math.cos(n * theta), abs=1e-14 * v0)
+    assert 0.5 * M * s.v ** 2 + 0.5 * K * s.u ** 2 == pytest.approx(0.5 * M * v0 ** 2,
+                                                                     rel=1e-13)
+
+
+def test_v0_and_damping_set_the_initial_acceleration():
+    # M a0 = F(t0) - C v0 - R(u0): 50 a0 = 1e4 - 400 * 0.3 - 2e5 * 1e-3
+    st = NewmarkStepper(M, 400.0, DT, constant, K, u0=1e-3, v0=0.3)
+    assert st.state.a == pytest.approx((F0 - 400.0 * 0.3 - K * 1e-3) / M, rel=1e-15)
+    assert st.state.v == 0.3 and st.state.r == K * 1e-3
+
+
+def test_t0_is_the_scheme_s_start():
+    st = NewmarkStepper(M, 0.0, DT, lambda t: F0 * (1.0 + t), K, t0=0.25)
+    s = st.state
+    assert (s.n, s.t) == (0, 0.25) and s.a == F0 * 1.25 / M      # the load read at t0
+    s = st.step(linear)
+    assert (s.n, s.t) == (1, 0.25 + DT)
+    # equilibrium at t1 with the measured force
+    assert M * s.a + s.r == pytest.approx(F0 * (1.25 + DT), rel=1e-14)
+
+
+def test_the_stepper_keeps_its_stiffness_source():
+    assert NewmarkStepper(M, 0.0, DT, constant, K).stiffness_source == 'measured'
+    st = NewmarkStepper(M, 0.0, DT, constant, K, stiffness_source='model',
+                        stiffness=lambda u: K)
+    assert st.stiffness_source == 'model'
+
+
+# --- the Eq. 22 guards reach the scheme's estimator -------------------------------------------
+
+def first_estimate(ratio, **kwargs):
+    """A stepper after its first commit with a force that makes the secant ``ratio`` K."""
+    st = NewmarkStepper(M, 0.0, DT, constant, K, **kwargs)
+    u1 = st.propose()
+    st.commit(ratio * K * u1)
+    return st, u1
+
+
+def test_the_default_largest_jump_of_the_tangent_is_tenfold():
+    st, _ = first_estimate(10.5)
+    assert st.state.k == K and st.n_fallbacks == 1
+    assert st.estimator.last_fallback == (
+        f'estimate {10.5 * K!r} N/m jumps more than 10.0x from {K!r}')
+    st, _ = first_estimate(9.5)
+    assert st.state.k == pytest.approx(9.5 * K, rel=1e-12) and st.n_fallbacks == 0
+
+
+def test_k_max_ratio_reaches_the_estimator():
+    st, _ = first_estimate(3.0, k_max_ratio=2.0)
+    assert st.estimator.k_max_ratio == 2.0
+    assert st.state.k == K and st.n_fallbacks == 1
+    assert st.estimator.last_fallback == (
+        f'estimate {3.0 * K!r} N/m jumps more than 2.0x from {K!r}')
+
+
+def test_k_min_increment_reaches_the_estimator():
+    # the first increment is about 1e-4 m: below 1e-3 m it is no estimate, above 1e-6 m it is
+    st, u1 = first_estimate(2.0, k_min_increment=1e-3)
+    assert 5e-5 < u1 < 1e-3 and st.estimator.k_min_increment == 1e-3
+    assert st.state.k == K and st.n_fallbacks == 1
+    assert st.estimator.last_fallback == f'stroke increment {u1!r} m below k_min_increment'
+    st, _ = first_estimate(2.0)
+    assert st.state.k == pytest.approx(2.0 * K, rel=1e-12) and st.n_fallbacks == 0
+
+
+# --- the stepper over alpha-OS: scheme_options and min_increment ------------------------------
+
+@pytest.mark.parametrize('alpha', [-0.3, -0.1])
+def test_alpha_reaches_alpha_os_and_sets_its_explicit_predictor(alpha):
+    # from rest under F0: u~_1 = dt^2 (1/2 - beta) a0, beta = (1 - alpha)^2 / 4, a0 = F0 / M
+    st = NewmarkStepper(M, 0.0, DT, constant, K, scheme='alpha_os',
+                        scheme_options={'alpha': alpha})
+    assert st.scheme.alpha == alpha
+    u1 = st.propose()
+    assert u1 == pytest.approx(DT * DT * (0.5 - (1.0 - alpha) ** 2 / 4.0) * F0 / M, rel=1e-12)
+
+
+def test_k_min_increment_reaches_alpha_os_as_its_min_increment():
+    # u~_1 = 1.55e-5 m at alpha = -0.3: a secant of 2 K is taken above 1e-6 m, not below 1e-4 m
+    kwargs = dict(scheme='alpha_os', scheme_options={'alpha': -0.3})
+    for k_min_increment, k1 in ((1e-6, 2.0 * K), (1e-4, K)):
+        st, u1 = first_estimate(2.0, k_min_increment=k_min_increment, **kwargs)
+        assert u1 == pytest.approx(1.55e-5, rel=1e-12)
+        assert st.scheme.min_increment == k_min_increment
+        assert st.state.k == pytest.approx(k1, rel=1e-12)
+
+
+# --- the n-DOF scheme's commit --------------------------------------------------------------
+
+def one_dof(**kwargs):
+    return NewmarkScheme(sdof({'mass': M}, constant), DT, k_initial=[K], **kwargs)
+
+
+@pytest.mark.parametrize('forces, strokes, message', [
+    ([math.nan], None, 'r_measured must be finite, got nan N (element 0)'),
+    (-math.inf, None, 'r_measured must be finite, got -inf N (element 0)'),
+    (['heavy'], None, "r_measured must be real numbers [N], got ['heavy']"),
+    ([1.0], [math.inf], 'u_measured must be finite, got inf m (element 0)'),
+    ([1.0], math.nan, 'u_measured must be finite, got nan m (element 0)'),
+    ([1.0], ['far'], "u_measured must be real numbers [m], got ['far']"),
+])
+def test_a_refused_commit_names_the_measurement_and_changes_nothing(forces, strokes, message):
+    scheme = one_dof()
+    before = scheme.state
+    strokes0 = scheme.propose()
+    with pytest.raises(ValueError, match=exactly(message)):
+        scheme.commit(forces, strokes)
+    assert scheme.state is before and scheme.status == 'pending' and scheme.n_steps == 0
+    assert_array_equal(scheme.proposal, strokes0)
+    scheme.commit([K * strokes0[0]])
+    assert scheme.n_steps == 1 and scheme.state.n == 1
+
+
+def test_n_steps_counts_the_commits():
+    scheme = one_dof()
+    for n in (1, 2, 3):
+        s = scheme.propose()
+        scheme.commit(K * s)
+        assert scheme.n_steps == n == scheme.state.n
+
+
+def test_a_scalar_force_and_stroke_are_those_of_the_one_specimen():
+    by_list, by_scalar = one_dof(), one_dof()
+    for _ in range(3):
+        s = by_list.propose()
+        assert_array_equal(by_scalar.propose(), s)
+        reached = 0.99 * float(s[0])
+        a = by_list.commit([K * reached], [reached])
+        b = by_scalar.commit(K * reached, reached)
+        for name in 'uvark':
+            got, want = getattr(b, name), getattr(a, name)
+            assert got.shape == want.shape == (1,) and got.tobytes() == want.tobytes(), name
+    assert by_scalar.state.u[0] == reached      # the stroke reached is the displacement
+
+
+def test_the_committed_forces_are_a_copy_of_the_caller_s():
+    scheme = one_dof()
+    s = scheme.propose()
+    forces = np.array([K * s[0]])
+    state = scheme.commit(forces)
+    forces[0] = -1.0                            # the caller reuses its buffer
+    assert state.r[0] == K * s[0] and scheme.state.r[0] == K * s[0]
+
+
+# --- the n-DOF scheme's model tangent ---------------------------------------------------------
+
+def model(stiffness):
+    return one_dof(stiffness_source='model', stiffness=stiffness)
+
+
+@pytest.mark.parametrize('returned, message', [
+    ([math.nan], 'stiffness(u) must be finite, got nan N/m (element 0)'),
+    (math.inf, 'stiffness(u) must be finite, got inf N/m (element 0)'),
+    (['stiff'], "stiffness(u) must be real numbers [N/m], got ['stiff']"),
+])
+def test_a_model_tangent_that_is_no_number_is_refused(returned, message):
+    scheme = model(lambda s: returned)
+    before = scheme.state
+    s = scheme.propose()
+    with pytest.raises(ValueError, match=exactly(message)):
+        scheme.commit(K * s)
+    assert scheme.state is before and scheme.status == 'pending' and scheme.n_steps == 0
+
+
+def test_a_scalar_model_tangent_is_the_one_specimen_s_and_is_copied():
+    given = np.array([3.0 * K])
+    by_scalar = model(lambda s: 3.0 * K)
+    by_array = model(lambda s: given)
+    for scheme in (by_scalar, by_array):
+        s = scheme.propose()
+        scheme.commit(K * s)
+        assert scheme.state.k.shape == (1,) and scheme.state.k[0] == 3.0 * K
+    given[0] = 1.0                              # the model reuses its buffer
+    assert by_array.state.k[0] == 3.0 * K
+    # the next step is run with the model's tangent: equal for both
+    assert_array_equal(by_array.propose(), by_scalar.propose())
