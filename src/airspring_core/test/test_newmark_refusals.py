@@ -6,13 +6,16 @@ n-DOF scheme's commit and model tangent refusals, scalar forms and copies."""
 
 import math
 import re
+import warnings
 
 import numpy as np
 from numpy.testing import assert_array_equal
 import pytest
 
-from airspring_core.schemes.newmark import NewmarkScheme, NewmarkStepper
+from airspring_core.schemes.newmark import AccuracyWarning, NewmarkScheme, NewmarkStepper
 from airspring_core.structures import sdof
+
+from two_dof import C, K0, KT, M1, M2, load, two_dof
 
 M, K, DT, F0 = 50.0, 2e5, 1e-3, 1e4
 
@@ -243,3 +246,36 @@ def test_a_scalar_model_tangent_is_the_one_specimen_s_and_is_copied():
     assert by_array.state.k[0] == 3.0 * K
     # the next step is run with the model's tangent: equal for both
     assert_array_equal(by_array.propose(), by_scalar.propose())
+
+
+def test_the_two_dof_effective_mass_refusal_is_of_definiteness_not_of_a_diagonal_entry():
+    # M + dt/2 C + dt^2/4 K_t of the 2-DOF, x = dt^2/4 k: [[401.5 + x, -1.5 - x],
+    # [-1.5 - x, 46.5 + x]], det = 18667.5 + 445 x. At k = -1.66e6 (x = -41.5) its smallest
+    # eigenvalue is 0.55 kg > 0: accepted; at k = -1.68e6 (x = -42) it is -0.06 kg: refused,
+    # though both diagonal entries are still positive.
+    dt = 1e-2
+    q = 0.25 * dt * dt
+
+    def effective(k):
+        return np.diag([M1, M2]) + 0.5 * dt * np.array([[C, -C], [-C, C]]) + \
+            q * np.array([[k, -k], [-k, KT + k]])
+
+    def smallest(e):
+        tr, det = e[0, 0] + e[1, 1], e[0, 0] * e[1, 1] - e[0, 1] * e[1, 0]
+        return 0.5 * (tr - math.sqrt(tr * tr - 4.0 * det))
+    for k, low, high, refused in ((-1.66e6, 0.5, 0.6, False), (-1.68e6, -0.07, -0.05, True)):
+        e = effective(k)
+        assert e[0, 0] > 300.0 and e[1, 1] > 4.0 and low < smallest(e) < high
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore', AccuracyWarning)
+            scheme = NewmarkScheme(two_dof(load), dt, k_initial=[K0], stiffness_source='model',
+                                   stiffness=lambda s, k=k: [k])
+            scheme.propose()
+            if refused:
+                with pytest.raises(ValueError, match=r'^stiffness\(u\) = -1680000.0 N/m at '
+                                   r'u = \S+ m makes the effective mass M \+ dt/2 C \+ '
+                                   r'dt\^2/4 K non-positive$'):
+                    scheme.commit([0.0])
+                assert scheme.status == 'pending' and scheme.state.n == 0
+            else:
+                assert scheme.commit([0.0]).k[0] == k and scheme.state.n == 1
