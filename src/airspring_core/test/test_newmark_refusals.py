@@ -279,3 +279,64 @@ def test_the_two_dof_effective_mass_refusal_is_of_definiteness_not_of_a_diagonal
                 assert scheme.status == 'pending' and scheme.state.n == 0
             else:
                 assert scheme.commit([0.0]).k[0] == k and scheme.state.n == 1
+
+
+# --- the n-DOF scheme's arguments -----------------------------------------------------------
+
+@pytest.mark.parametrize('change, message', [
+    (dict(dt=0.0), 'dt must be positive, got 0.0 s'),
+    (dict(dt=math.nan), 'dt must be finite, got nan s'),
+    (dict(dt='short'), "dt must be a real number [s], got 'short'"),
+    (dict(k_initial=[0.0]), 'k_initial must be positive, got 0.0 N/m (element 0)'),
+    (dict(k_initial=[-math.inf]), 'k_initial must be finite, got -inf N/m (element 0)'),
+    (dict(k_initial=['stiff']), "k_initial must be real numbers [N/m], got ['stiff']"),
+    (dict(u0=[0.0, math.nan]), 'u0 must be finite, got nan m (element 1)'),
+    (dict(u0=['low', 0.0]), "u0 must be real numbers [m], got ['low', 0.0]"),
+    (dict(v0=[math.inf, 0.0]), 'v0 must be finite, got inf m/s (element 0)'),
+    (dict(v0='up'), "v0 must be real numbers [m/s], got 'up'"),
+    (dict(r0=[math.nan]), 'r0 must be finite, got nan N (element 0)'),
+    (dict(r0=['heavy']), "r0 must be real numbers [N], got ['heavy']"),
+    (dict(t0=math.inf), 't0 must be finite, got inf s'),
+    (dict(t0='now'), "t0 must be a real number [s], got 'now'"),
+    (dict(t_end=math.nan), 't_end must be finite, got nan s'),
+    (dict(t_end='soon'), "t_end must be a real number [s], got 'soon'"),
+    (dict(k_min_increment=-1.0), 'k_min_increment must be non-negative, got -1.0 m'),
+    (dict(k_max_ratio=1.0), 'k_max_ratio must be greater than 1, got 1.0'),
+    (dict(stiffness_source='guess'),
+     "stiffness_source must be one of ('model', 'measured'), got 'guess'"),
+    (dict(stiffness_source='model'),
+     "stiffness_source 'model' needs a stiffness callable u [m] -> K [N/m]"),
+])
+def test_each_scheme_argument_refusal_names_the_parameter_the_value_and_the_unit(change,
+                                                                                 message):
+    kwargs = dict(dt=1e-3, k_initial=[K0])
+    kwargs.update(change)
+    with pytest.raises(ValueError, match=exactly(message)):
+        NewmarkScheme(two_dof(load), **kwargs)
+
+
+def test_scalar_initial_values_are_broadcast_and_arrays_copied():
+    u0, v0 = np.array([0.01, -0.002]), np.array([0.3, -0.1])
+    k_initial, r0 = np.array([K0]), np.array([12.0])
+    scheme = NewmarkScheme(two_dof(load), 1e-3, k_initial=k_initial, u0=u0, v0=v0, r0=r0)
+    for given in (u0, v0, k_initial, r0):
+        given[0] = -7.0                         # the caller reuses its buffers
+    s = scheme.state
+    assert s.u.tolist() == [0.01, -0.002] and s.v.tolist() == [0.3, -0.1]
+    assert s.k.tolist() == [K0] and s.r.tolist() == [12.0]
+    scheme = NewmarkScheme(two_dof(load), 1e-3, k_initial=K0, u0=0.01, v0=0.3, r0=12.0)
+    s = scheme.state
+    assert s.u.tolist() == [0.01, 0.01] and s.v.tolist() == [0.3, 0.3]
+    assert s.k.tolist() == [K0] and s.r.tolist() == [12.0]
+    assert_array_equal(scheme.tangent(s.k), [[K0, -K0], [-K0, KT + K0]])
+    assert scheme.propose().shape == (1,)
+
+
+def test_the_scheme_s_default_largest_jump_of_the_tangent_is_tenfold():
+    for ratio, k1, fallbacks in ((10.5, K, 1), (9.5, 9.5 * K, 0)):
+        scheme = one_dof()
+        s = scheme.propose()
+        scheme.commit(ratio * K * s)
+        assert scheme.state.k[0] == pytest.approx(k1, rel=1e-12)
+        assert scheme.estimator.n_fallbacks == fallbacks
+        assert scheme.estimator.k_max_ratio == 10.0 and scheme.estimator.k_min_increment == 1e-6
