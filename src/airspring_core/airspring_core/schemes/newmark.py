@@ -29,6 +29,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 import math
+import os
+import sys
 from typing import Callable, Mapping, Optional
 import warnings
 
@@ -53,6 +55,21 @@ BETA = 0.25
 GAMMA = 0.5
 #: Eq. 28: dt_max = DT_MAX_FRACTION * 2 pi sqrt(M / K).
 DT_MAX_FRACTION = 0.1
+
+
+#: The airspring_core package's directory: a warning points at the first caller outside it.
+_CORE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__))) + os.sep
+
+
+def _caller_stacklevel() -> int:
+    '''`warnings.warn`'s stacklevel, for the function that calls this one, of the first frame
+    outside airspring_core: the user's line that built or stepped the scheme, whichever path
+    (a stepper, `make_scheme`, `commit` or `step`) led there.'''
+    level, frame = 1, sys._getframe(1)
+    while frame.f_back is not None and frame.f_code.co_filename.startswith(_CORE_DIR):
+        frame = frame.f_back
+        level += 1
+    return level
 
 
 class AccuracyWarning(UserWarning):
@@ -360,7 +377,7 @@ class NewmarkScheme:
                 what = (f'K = {float(kt[0, 0]):.6g} N/m, M = {float(self.mass[0, 0])!r} kg'
                         if kt.shape == (1, 1) else f'the {kt.shape[0]}-DOF tangent')
                 warnings.warn(f'dt = {self.dt!r} s exceeds dt_max = {limit:.6g} s (Eq. 28) for '
-                              f'{what}', AccuracyWarning, stacklevel=4)
+                              f'{what}', AccuracyWarning, stacklevel=_caller_stacklevel())
             self._dt_exceeded = True
         else:
             self._dt_exceeded = False
