@@ -11,11 +11,15 @@ SIM_NODES = tuple((pkg, exe) for pkg, exe, _ in topology.BACKENDS['sim'])
 
 
 @contextlib.contextmanager
-def graph(tmp: pathlib.Path, case: str, sets=None, integrator=True, wait_for=('probe',)):
+def graph(tmp: pathlib.Path, case: str, sets=None, integrator=True, wait_for=('probe',),
+          before_integrator=None):
     """Recorder, sim rig nodes and (optionally) the integrator; yields a dict of processes.
 
     The parameters are written to tmp/case.yaml; the bag goes to tmp/bag. The integrator also
     waits for the nodes named in `wait_for` (the test's own probe node) before it starts.
+    `before_integrator(procs)` runs once the other nodes are started and before the integrator
+    is (e.g. until the probe's subscriptions have matched the rig's publishers: the integrator
+    sees the probe's node, not what the probe has matched).
     """
     params = config.test_parameters(case, extra=sets or {})
     case_file = tmp / 'case.yaml'
@@ -34,6 +38,8 @@ def graph(tmp: pathlib.Path, case: str, sets=None, integrator=True, wait_for=('p
         start('airspring_integrator', 'recorder', '-p', f'bag:={tmp / "bag"}')
         for pkg, exe in SIM_NODES:
             start(pkg, exe)
+        if before_integrator is not None:
+            before_integrator(procs)
         if integrator:
             start('airspring_integrator', 'integrator', '-p',
                   'wait_for_nodes:=' + ','.join((*(name for _, _, name in topology.BACKENDS['sim']),

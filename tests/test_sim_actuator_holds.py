@@ -59,11 +59,14 @@ def _drive(scenario, procs, node, executor, status):
 def test_sim_actuator_is_never_driven_back_to_zero(tmp_path, scenario):
     with ros_node('probe') as (node, executor):
         moves, status = [], []
-        node.create_subscription(DisplacementCommand, topology.SPECIMEN_STROKE, moves.append,
-                                 qos(topology.STEP_QOS))
+        strokes = node.create_subscription(DisplacementCommand, topology.SPECIMEN_STROKE,
+                                           moves.append, qos(topology.STEP_QOS))
         node.create_subscription(TestStatus, topology.STATUS, status.append,
                                  qos(topology.STATUS_QOS))
-        with graph(tmp_path, CASE, SCENARIOS[scenario]) as procs:
+
+        def matched(procs):  # the limit's test is over in ~11 steps: see every move from step 0
+            assert spin_until(executor, lambda: strokes.get_publisher_count() >= 1, 120.0)
+        with graph(tmp_path, CASE, SCENARIOS[scenario], before_integrator=matched) as procs:
             final = _drive(scenario, procs, node, executor, status)
             # The rig stays up after the abort: it must not move by itself.
             spin_until(executor, lambda: False, 2.0)
