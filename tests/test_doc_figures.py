@@ -448,3 +448,27 @@ def test_drift_check_newmark_derivation_printed_eq27_peaks():
                                        r'stroke of ([\d.]+) mm against ([\d.]+) mm')
     assert_printed(repro_printed, printed_form, 'paper-reproduction: printed Eq. 27 peak')
     assert_printed(repro_code, code, 'paper-reproduction: form (4) peak')
+
+
+def test_drift_check_newmark_derivation_energy_balance_figures():
+    """docs/newmark-derivation.md, "Energy balance": explicit_newmark's peak energy error of the
+    four cases without and with the scheme's stored energy (comfort.energy_balance of
+    `simulate`). The physics: src/airspring_core/test/test_energy_algorithmic.py."""
+    import numpy as np
+
+    from airspring_core.comfort import energy_balance
+    from airspring_core.experiment import StructureExperiment
+
+    doc = ' '.join((ROOT / 'docs' / 'newmark-derivation.md').read_text().split())
+    m = re.search(r"explicit_newmark's peak error goes from ([-\d.e]+), ([-\d.e]+), ([-\d.e]+) "
+                  r'and ([-\d.e]+) \(quarter-car-iso8608-C, full-car-bump, paper-malmedahl, '
+                  r'paper-step-10kN\) to round-off, below 1e-14', doc)
+    assert m, 'the sentence moved'
+    cases = ('quarter-car-iso8608-C', 'full-car-bump', 'paper-malmedahl', 'paper-step-10kN')
+    for case, text in zip(cases, m.groups()):
+        exp = StructureExperiment(config.test_parameters(case, ['scheme=explicit_newmark']))
+        run = exp.simulate()
+        plain = energy_balance(exp.structure, run)
+        stored = energy_balance(exp.structure, run, None, exp.algorithmic_energy())
+        assert_printed(text, float(plain[np.argmax(np.abs(plain))]), f'{case} before')
+        assert np.max(np.abs(stored)) < 1e-14, case
