@@ -347,12 +347,27 @@ def _logging_fork_hook_frame():
     return frames[0]
 
 
-def test_a_ctrl_c_in_a_fork_hook_is_counted_there_and_raised_after_it():
+def _fork_frame():
+    """A frame seen by an at-fork handler while a real subprocess.Popen forks (its chain holds
+    subprocess's _execute_child). Python runs the handlers only for a child that runs Python
+    before its exec: a preexec_fn, as NodeProcess passes."""
+    import sys
+    frames = []
+    os.register_at_fork(after_in_parent=lambda: frames.append(sys._getframe()) if
+                        len(frames) == 0 else None)
+    subprocess.run(['true'], check=True, preexec_fn=lambda: None)
+    return frames[0]
+
+
+@pytest.mark.parametrize('where', ['logging', 'popen'])
+def test_a_ctrl_c_while_a_child_is_spawned_is_counted_there_and_raised_after_it(where):
     import sys
     from airspring_integrator import run
+    frame = _logging_fork_hook_frame() if where == 'logging' else _fork_frame()
+    assert run._spawning(frame) and not run._spawning(sys._getframe())
     before = list(run.SIGINTS)
     try:
-        run._on_sigint(signal.SIGINT, _logging_fork_hook_frame())  # counted, not raised
+        run._on_sigint(signal.SIGINT, frame)  # counted, not raised
         assert run.SIGINTS == [before[0] + 1, before[1]]
         with pytest.raises(KeyboardInterrupt):
             run._raise_if_interrupted()

@@ -452,21 +452,26 @@ def _partial_summary(bag_path, exc: Exception) -> dict:
     return out
 
 
-# SIGINTs received by this process. A KeyboardInterrupt raised while a child is being forked
-# would land in an at-fork handler (logging's lock release), where Python prints it as
-# "Exception ignored" with a traceback and goes on. There the handler only counts it, and the
-# run raises it itself once the fork has returned (_raise_if_interrupted).
+# SIGINTs received by this process. A KeyboardInterrupt raised while a child is being spawned
+# would land in Popen's child set-up or in an at-fork handler (logging's lock release), where
+# Python prints it as "Exception ignored" with a traceback and goes on. While a child is being
+# spawned the handler only counts it, and the run raises it itself once Popen has returned and
+# the child is one of the processes it stops (_raise_if_interrupted).
 SIGINTS = [0, 0]  # received, raised
 _FORK_HOOKS = ('_acquireLock', '_releaseLock', '_prepareFork', '_afterFork',  # 3.11-3.12, 3.13
                '_after_at_fork_child_reinit_locks')
 
 
-def _in_fork_hook(frame) -> bool:
-    """Whether `frame` or a caller of it is one of logging's at-fork handlers."""
+def _spawning(frame) -> bool:
+    """Whether `frame` or a caller of it is Popen spawning a child (subprocess's
+    `_execute_child`, whose fork runs the at-fork handlers) or one of logging's at-fork
+    handlers."""
     while frame is not None:
         code = frame.f_code
-        if code.co_name in _FORK_HOOKS and \
-                os.path.basename(os.path.dirname(code.co_filename)) == 'logging':
+        path = code.co_filename
+        if (code.co_name == '_execute_child' and os.path.basename(path) == 'subprocess.py') or \
+                (code.co_name in _FORK_HOOKS and
+                 os.path.basename(os.path.dirname(path)) == 'logging'):
             return True
         frame = frame.f_back
     return False
@@ -474,7 +479,7 @@ def _in_fork_hook(frame) -> bool:
 
 def _on_sigint(signum, frame):
     SIGINTS[0] += 1
-    if not _in_fork_hook(frame):
+    if not _spawning(frame):
         SIGINTS[1] = SIGINTS[0]
         raise KeyboardInterrupt
 
