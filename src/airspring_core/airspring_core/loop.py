@@ -178,7 +178,7 @@ class _Sdof:
 
     @staticmethod
     def time(stepper) -> float:
-        return stepper.state.t
+        return stepper.scheme.state.t
 
     @staticmethod
     def energy(stepper) -> EnergyBalance:

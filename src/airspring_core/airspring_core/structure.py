@@ -30,6 +30,9 @@ class Structure:
     dofs: Tuple[str, ...] = ()
     specimens: Tuple[str, ...] = ()
     name: str = field(default='structure')
+    #: (t, f(t)) of the last force(t): a scheme's step and the energy balance of that step
+    #: ask for the same t
+    _last_force: tuple = field(default=(None, None), init=False, repr=False, compare=False)
 
     def __post_init__(self):
         n = np.shape(self.mass)[0]
@@ -67,8 +70,16 @@ class Structure:
         return self.coupling @ np.asarray(u, dtype=float)
 
     def force(self, t: float) -> np.ndarray:
-        """External and equivalent forces f(t) (n,) [N]."""
-        f = np.asarray(self.load(t), dtype=float).reshape(self.n_dofs)
-        if not np.all(np.isfinite(f)):
+        """External and equivalent forces f(t) (n,) [N]. The load is a function of t: the
+        forces of the last t asked for are kept and given again for the same t (callers do
+        not change them)."""
+        last_t, last_f = self._last_force
+        if t == last_t:
+            return last_f
+        f = self.load(t)
+        if type(f) is not np.ndarray or f.dtype != np.float64 or f.shape != (self.n_dofs,):
+            f = np.asarray(f, dtype=float).reshape(self.n_dofs)
+        if not np.isfinite(f).all():
             raise ValueError(f'{self.name}: load returned {f!r} N at t = {t!r} s')
+        object.__setattr__(self, '_last_force', (t, f))
         return f

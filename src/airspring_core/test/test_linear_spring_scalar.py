@@ -62,3 +62,19 @@ def test_the_array_path_returns_a_float_for_scalars_and_an_array_otherwise():
     # a scalar stroke at several pressures: one force a pressure (the pressure has no effect)
     pressures = spring.force_at_pressure(np.float64(0.01), np.array([1.0e5, 3.0e5]))
     assert isinstance(pressures, np.ndarray) and pressures.tolist() == [312.0, 312.0]
+
+
+@pytest.mark.parametrize('k', [31200.0, 1.0, 7.77e5])
+def test_force_and_stiffness_scalars_equal_the_array_path_bit_for_bit(k):
+    spring = bm.LinearSpring(k)
+    for s in STROKES:
+        for name in ('force', 'stiffness'):
+            fast = getattr(spring, name)(s)
+            assert type(fast) is float
+            assert _bits(fast) == _bits(getattr(spring, name)(np.float64(s))) == \
+                _bits(float(getattr(spring, name)(np.array([s]))[0])), (name, s)
+        assert spring.force(s) == k * s and spring.stiffness(s) == k  # F = k s, K = k
+    for bad in (math.nan, math.inf, -math.inf):
+        for name in ('force', 'stiffness'):
+            with pytest.raises(ValueError, match=f'^stroke must be finite, got {bad} m$'):
+                getattr(spring, name)(bad)

@@ -89,10 +89,19 @@ def dt_max(mass, stiffness):
     :param stiffness: tangent stiffness K [N/m]; K <= 0 gives inf (no oscillation)
     :returns: dt_max = 0.1 * 2 pi sqrt(M / K) [s], float or ndarray
     '''
+    if type(stiffness) is float and type(mass) is float:
+        # one DOF (the scheme's every step): the array path's value without numpy's errstate
+        # and where, bit for bit (test_newmark_scalar_path)
+        return float(_tenth_period(mass, stiffness)) if stiffness > 0.0 else math.inf
     k = np.asarray(stiffness, dtype=float)
     with np.errstate(divide='ignore', invalid='ignore'):
-        out = np.where(k > 0.0, DT_MAX_FRACTION * 2.0 * np.pi * np.sqrt(mass / k), np.inf)
+        out = np.where(k > 0.0, _tenth_period(mass, k), np.inf)
     return float(out) if out.ndim == 0 else out
+
+
+def _tenth_period(mass, stiffness):
+    '''Eq. 28's 0.1 * 2 pi sqrt(M / K) [s] (K > 0).'''
+    return DT_MAX_FRACTION * 2.0 * np.pi * np.sqrt(mass / stiffness)
 
 
 class _Elementwise:
@@ -101,6 +110,21 @@ class _Elementwise:
     @staticmethod
     def apply(matrix, x):
         return matrix * x
+
+    @staticmethod
+    def solve(matrix, b):
+        return b / matrix
+
+
+class _Scalar:
+    """Kernel algebra for one DOF and one specimen in floats (the SDOF scheme's every step):
+    _Matrix's results on 1 x 1 arrays bit for bit, without numpy's cost on tiny arrays. A
+    product summed by numpy's @ starts from +0.0, hence the `0.0 +` (it turns a -0.0 into
+    0.0, as @ does)."""
+
+    @staticmethod
+    def apply(matrix, x):
+        return 0.0 + matrix * x
 
     @staticmethod
     def solve(matrix, b):
@@ -132,6 +156,11 @@ def _predict_acceleration(mass, damping, dt, k, force, r, v, a, ops=_Elementwise
     q = 0.25 * dt * dt
     rhs = force - r - ops.apply(damping + dt * k, v) - ops.apply(h * damping + q * k, a)
     return ops.solve(mass + h * damping + q * k, rhs)
+
+
+def _restoring(stiffness, coupling_t, u, r, ops=_Elementwise):
+    '''Restoring forces on the DOFs, K u + L^T r [N] (``r`` the specimen forces).'''
+    return ops.apply(stiffness, u) + ops.apply(coupling_t, r)
 
 
 def _displacement(u, v, a, a_next, dt):
@@ -219,6 +248,11 @@ class NewmarkScheme:
     the linearized step goes into the acceleration. The kernels are those of the scalar and
     batch paths; SDOF (n = k = 1) gives their results bit for bit.
 
+    One DOF and one specimen (the paper's SDOF, the loop's every step) run the same kernels
+    on floats (``_Scalar``, ``scalar_path``), the 1 x 1 arrays' results bit for bit
+    (test_newmark_scalar_path); the state is kept as arrays either way. The tangent and its
+    Eq. 28 limit are computed once per tangent.
+
     :param structure: the virtual structure
     :param dt: time step [s], > 0
     :param k_initial: specimen tangents for the first step (k,) [N/m], > 0
@@ -233,6 +267,8 @@ class NewmarkScheme:
     :param t_end: time at which status becomes 'finished' [s]; None = never
     '''
 
+    scalar_path = True  # (False: numpy for one DOF too, the reference of the float path)
+
     def __init__(self, structure: Structure, dt, *, k_initial, u0=None, v0=None, r0=None,
                  t0=0.0, stiffness_source: str = 'measured', stiffness: Optional[Callable] = None,
                  k_min_increment: float = 1e-6, k_max_ratio: float = 10.0, t_end=None):
@@ -241,6 +277,13 @@ class NewmarkScheme:
         self.dt = positive('dt', dt, 's')
         self.mass, self.damping = structure.mass, structure.damping
         self.stiffness_matrix, self.coupling = structure.stiffness, structure.coupling
+        # the algebra's operands: M, C, K, L and L^T as floats on the scalar path
+        self._one = self.scalar_path and n == 1 and k == 1
+        self._ops = _Scalar if self._one else _Matrix
+        matrices = (self.mass, self.damping, self.stiffness_matrix, self.coupling,
+                    self.coupling.T)
+        self._m, self._c, self._k, self._l, self._lt = (
+            tuple(float(x[0, 0]) for x in matrices) if self._one else matrices)
         k0 = positive_array('k_initial', k_initial, 'N/m', (k,))
         u0 = finite_array('u0', 0.0 if u0 is None else u0, 'm', (n,))
         v0 = finite_array('v0', 0.0 if v0 is None else v0, 'm/s', (n,))
@@ -251,13 +294,13 @@ class NewmarkScheme:
         self.estimator = StiffnessEstimator(k_min_increment, k_max_ratio)
         self.t_end = None if t_end is None else finite('t_end', t_end, 's')
         f0 = structure.force(t0)
-        a0 = _Matrix.solve(self.mass, f0 - self.damping @ v0 - self._restoring(u0, r0))
+        a0 = _Matrix.solve(self.mass, f0 - self.damping @ v0 - _restoring(
+            self.stiffness_matrix, self.coupling.T, u0, r0, _Matrix))
         self.n_steps = 0
         self.n_accuracy_warnings = 0
         self._dt_exceeded = False
-        self._proposal = None
-        self._state = SchemeState(0, t0, u0, v0, a0, r0, k0)
-        self._check_accuracy(k0)
+        self.state = SchemeState(0, t0, u0, v0, a0, r0, k0)
+        self._check_accuracy(self._current()[4])
 
     @property
     def state(self) -> SchemeState:
@@ -269,6 +312,9 @@ class NewmarkScheme:
         '''Resume from a recorded state (nothing pending).'''
         self._state = state
         self._proposal = None
+        self._floats = None       # the state's values on the scalar path, from it when asked
+        self._tangent_of = None   # (k, K_t): the last tangent
+        self._limit_of = None     # (K_t, dt_max): its Eq. 28 limit
 
     @property
     def status(self) -> str:
@@ -282,7 +328,7 @@ class NewmarkScheme:
     @property
     def proposal(self) -> Optional[np.ndarray]:
         '''Pending specimen strokes (k,) [m], or None.'''
-        return None if self._proposal is None else self.structure.strokes(self._proposal[2])
+        return None if self._proposal is None else self._array(self._strokes(self._proposal[2]))
 
     def tangent(self, k) -> np.ndarray:
         '''Effective tangent stiffness K + L^T diag(k) L (n, n) [N/m].'''
@@ -290,23 +336,23 @@ class NewmarkScheme:
 
     def dt_max(self) -> float:
         '''Eq. 28 accuracy limit for the current tangent: a tenth of the shortest period [s].'''
-        return self._dt_max(self._state.k)
+        return self._dt_max(self._current()[4])
 
     def propose(self) -> np.ndarray:
         '''Specimen strokes (k,) [m] of step n+1; pure and idempotent until commit.'''
         if self._proposal is None:
             if self.status == 'finished':
                 raise RuntimeError(f'stepper finished at t = {self._state.t!r} s (t_end)')
-            s = self._state
-            t1 = s.t + self.dt
-            f1 = self.structure.force(t1)
-            a_pred = _predict_acceleration(self.mass, self.damping, self.dt, self.tangent(s.k),
-                                           f1, self._restoring(s.u, s.r), s.v, s.a, _Matrix)
-            u1 = _displacement(s.u, s.v, s.a, a_pred, self.dt)
-            if not np.all(np.isfinite(u1)):
+            t1 = self._state.t + self.dt
+            f1 = self._vector(self.structure.force(t1))
+            u, v, a, r, k = self._current()
+            a_pred = _predict_acceleration(self._m, self._c, self.dt, self._tangent(k), f1,
+                                           self._restoring(u, r), v, a, self._ops)
+            u1 = _displacement(u, v, a, a_pred, self.dt)
+            if not (math.isfinite(u1) if self._one else np.all(np.isfinite(u1))):
                 raise FloatingPointError(f'displacement command is {_text(u1)} m at t = {t1!r} s')
             self._proposal = (t1, f1, u1)
-        return self.structure.strokes(self._proposal[2])
+        return self.proposal
 
     def commit(self, forces, strokes=None) -> SchemeState:
         '''Complete step n+1 with the forces (k,) [N] measured at the commanded strokes.
@@ -319,39 +365,90 @@ class NewmarkScheme:
             raise RuntimeError('commit() called without a pending propose()')
         k = self.structure.n_specimens
         r1 = finite_array('r_measured', forces, 'N', (k,))
+        s1 = None if strokes is None else finite_array('u_measured', strokes, 'm', (k,))
+        return self._commit(r1, s1)
+
+    # -- internals
+    def _commit(self, r1, s1=None) -> SchemeState:
+        '''commit() of checked forces and strokes ((k,) arrays, or floats on the scalar path):
+        the one home of the corrector.'''
+        if self._proposal is None:
+            raise RuntimeError('commit() called without a pending propose()')
+        r1 = self._vector(r1)
         t1, f1, u1 = self._proposal
-        if strokes is not None:
-            s1 = finite_array('u_measured', strokes, 'm', (k,))
+        if s1 is not None:
+            s1 = self._vector(s1)
             if self.coupling.shape[0] == self.coupling.shape[1]:
-                u1 = _Matrix.solve(self.coupling, s1)
+                u1 = self._ops.solve(self._l, s1)
         else:
-            s1 = self.structure.strokes(u1)
-        s = self._state
-        a1 = _equilibrium_acceleration(self.mass, self.damping, self.dt, f1,
-                                       self._restoring(u1, r1), s.v, s.a, _Matrix)
-        v1 = _velocity(s.v, s.a, a1, self.dt)
-        k1 = self._next_stiffness(s, s1, r1)
-        self._state = SchemeState(s.n + 1, t1, u1, v1, a1, r1, k1)
+            s1 = self._strokes(u1)
+        u, v, a, r, k = self._current()
+        a1 = _equilibrium_acceleration(self._m, self._c, self.dt, f1, self._restoring(u1, r1),
+                                       v, a, self._ops)
+        v1 = _velocity(v, a, a1, self.dt)
+        k1 = self._next_stiffness(u, r, k, s1, r1)
+        values = (u1, v1, a1, r1, k1)
+        self._state = SchemeState(self._state.n + 1, t1, *map(self._array, values))
+        self._floats = values if self._one else None
         self._proposal = None
         self.n_steps += 1
         self._check_accuracy(k1)
         return self._state
 
-    # -- internals
-    def _restoring(self, u, r) -> np.ndarray:
-        '''Restoring forces on the DOFs, K u + L^T r [N].'''
-        return self.stiffness_matrix @ u + self.coupling.T @ r
+    def _current(self) -> tuple:
+        '''The committed u, v, a, r, k: floats on the scalar path, else the state's arrays.'''
+        if not self._one:
+            s = self._state
+            return s.u, s.v, s.a, s.r, s.k
+        if self._floats is None:
+            s = self._state
+            self._floats = tuple(float(np.reshape(x, -1)[0]) for x in (s.u, s.v, s.a, s.r, s.k))
+        return self._floats
 
-    def _next_stiffness(self, s: SchemeState, s1, r1) -> np.ndarray:
+    def _vector(self, x):
+        '''A (1,) array (or a float) as a float on the scalar path; else an (n,) array.'''
+        if not self._one:
+            return x if type(x) is np.ndarray else np.array(x, dtype=float).reshape(-1)
+        return x if type(x) is float else float(x[0])
+
+    def _array(self, x) -> np.ndarray:
+        '''An internal value as the state's (1,) or (n,) array.'''
+        return np.array([x]) if self._one else x
+
+    def _strokes(self, u):
+        '''Specimen strokes L u [m] of internal DOF displacements.'''
+        return self._ops.apply(self._l, u) if self._one else self.structure.strokes(u)
+
+    def _restoring(self, u, r):
+        return _restoring(self._k, self._lt, u, r, self._ops)
+
+    def _tangent(self, k):
+        '''K + L^T diag(k) L of internal tangents k: :meth:`tangent`, a float on the scalar
+        path, computed once per tangent (the same array, or on the scalar path the same
+        value, as the last one's gives the last result).'''
+        last = self._tangent_of
+        if last is not None and (last[0] is k or (self._one and last[0] == k)):
+            return last[1]
+        kt = self._k + self._ops.apply(self._lt, k * self._l) if self._one else self.tangent(k)
+        self._tangent_of = (k, kt)
+        return kt
+
+    def _next_stiffness(self, u, r, k, s1, r1):
         if self.stiffness_source == 'measured':
-            s0 = self.structure.strokes(s.u)
-            return np.array([self.estimator.estimate(float(s0[j]), float(s.r[j]), float(s1[j]),
-                                                     float(r1[j]), float(s.k[j]))
+            s0 = self._strokes(u)
+            if self._one:
+                return self.estimator.estimate(s0, r, s1, r1, k)
+            return np.array([self.estimator.estimate(float(s0[j]), float(r[j]), float(s1[j]),
+                                                     float(r1[j]), float(k[j]))
                              for j in range(s1.size)])
-        k1 = finite_array('stiffness(u)', self.stiffness(s1), 'N/m', (s1.size,))
-        effective = self.mass + 0.5 * self.dt * self.damping + 0.25 * self.dt * self.dt * \
-            self.tangent(k1)
-        if effective.shape == (1, 1):
+        size = self.structure.n_specimens
+        k1 = self._vector(finite_array('stiffness(u)', self.stiffness(self._array(s1)), 'N/m',
+                                       (size,)))
+        effective = self._m + 0.5 * self.dt * self._c + 0.25 * self.dt * self.dt * \
+            self._tangent(k1)
+        if self._one:
+            bad = effective <= 0.0
+        elif effective.shape == (1, 1):
             bad = effective[0, 0] <= 0.0
         else:
             bad = np.linalg.eigvalsh(0.5 * (effective + effective.T)).min() <= 0.0
@@ -362,18 +459,26 @@ class NewmarkScheme:
         return k1
 
     def _dt_max(self, k) -> float:
-        kt = self.tangent(k)
-        if kt.shape == (1, 1):
-            return dt_max(float(self.mass[0, 0]), float(kt[0, 0]))
-        omega2 = np.linalg.eigvals(np.linalg.solve(self.mass, kt)).real.max()
-        return dt_max(1.0, omega2)
+        kt = self._tangent(k)
+        last = self._limit_of
+        if last is not None and last[0] is kt:
+            return last[1]
+        if self._one:
+            limit = dt_max(self._m, kt)
+        elif kt.shape == (1, 1):
+            limit = dt_max(float(self.mass[0, 0]), float(kt[0, 0]))
+        else:
+            omega2 = np.linalg.eigvals(np.linalg.solve(self.mass, kt)).real.max()
+            limit = dt_max(1.0, omega2)
+        self._limit_of = (kt, limit)
+        return limit
 
     def _check_accuracy(self, k) -> None:
         limit = self._dt_max(k)
         if self.dt > limit:
             if not self._dt_exceeded:
                 self.n_accuracy_warnings += 1
-                kt = self.tangent(k)
+                kt = np.reshape(self._tangent(k), (self.structure.n_dofs,) * 2)
                 what = (f'K = {float(kt[0, 0]):.6g} N/m, M = {float(self.mass[0, 0])!r} kg'
                         if kt.shape == (1, 1) else f'the {kt.shape[0]}-DOF tangent')
                 warnings.warn(f'dt = {self.dt!r} s exceeds dt_max = {limit:.6g} s (Eq. 28) for '
@@ -564,8 +669,11 @@ class NewmarkStepper:
         if self.status != 'pending':
             raise RuntimeError('commit() called without a pending propose()')
         r1 = finite('r_measured', r_measured, 'N')
-        u1 = None if u_measured is None else [finite('u_measured', u_measured, 'm')]
-        self.scheme.commit([r1], u1)
+        u1 = None if u_measured is None else finite('u_measured', u_measured, 'm')
+        if isinstance(self.scheme, NewmarkScheme):
+            self.scheme._commit(r1, u1)  # checked above: the scheme takes them as they are
+        else:
+            self.scheme.commit([r1], None if u1 is None else [u1])
         self._pending = False
         return self.state
 

@@ -411,11 +411,15 @@ class LinearSpring:
 
     def force(self, stroke):
         """Restoring force k s [N] at a compression stroke [m]."""
+        if type(stroke) is float and math.isfinite(stroke):
+            return self.k * stroke  # the per-step scalar: the array path's value without numpy
         s, scalar = self._s(stroke)
         return _checks.out(self.k * s, scalar)
 
     def stiffness(self, stroke):
         """Tangent stiffness k [N/m] at a compression stroke [m]."""
+        if type(stroke) is float and math.isfinite(stroke):
+            return self.k  # the per-step scalar (the loop's model tangent), as below
         s, scalar = self._s(stroke)
         return _checks.out(np.full_like(s, self.k), scalar)
 

@@ -1,0 +1,209 @@
+"""The Newmark scheme's float path for one DOF and one specimen (the loop's SDOF, every step)
+is its numpy path on 1 x 1 arrays bit for bit: a whole pseudo-dynamic test through the lockstep
+loop (every command and committed record), and the scheme driven directly (both stiffness
+sources, measured strokes, a hardening bellows, a coupling other than 1, zeros and negative
+zeros) in every state field, the Eq. 28 limit and its warnings; it refuses what the numpy path
+refuses with the same words. The numpy path is the scheme with ``scalar_path = False``."""
+
+import math
+import struct
+import warnings
+
+import numpy as np
+import pytest
+
+from airspring_core import loop
+from airspring_core.comfort import EnergyBalance
+from airspring_core.schemes.newmark import AccuracyWarning, NewmarkScheme, dt_max
+from airspring_core.specimens.bellows import make_spring
+from airspring_core.structure import Structure
+
+from test_loop_quality import paper_params, run_loop
+
+
+class _NumpyPath(NewmarkScheme):
+    scalar_path = False
+
+
+def _bits(x) -> bytes:
+    return b''.join(struct.pack('<d', v) for v in np.asarray(x, dtype=float).reshape(-1))
+
+
+def _loop_records(params):
+    lp = loop.PseudoDynamicLoop(params)
+    commands = []
+    cmd = lp.start()
+    springs = [lp.experiment.spring]
+    while cmd is not None:
+        commands.append((cmd.step, cmd.time, cmd.strokes, cmd.pressures_gauge))
+        u = cmd.strokes[0]
+        lp.on_pressure(cmd.step, float(springs[0].pressure_gauge(u)), True)
+        cmd = lp.on_reaction(cmd.step, u, float(springs[0].force(u)))
+        last = lp.last
+        commands.append((last.step, last.time, last.strokes, last.measured_strokes,
+                         last.forces, last.restoring, last.pressure_setpoints, last.pressures,
+                         last.energy_error))
+    st = lp.stepper.scheme.state
+    return lp, commands, [st.n, st.t, st.u, st.v, st.a, st.r, st.k]
+
+
+@pytest.mark.parametrize('source', ['model', 'measured'])
+@pytest.mark.parametrize('spring', [
+    {},  # the paper's Fig. 11: toroidal bellows, a 10 kN step, 200 steps
+    dict(model='linear', stiffness=31200.0, mass=340.0, damping=6500.0, force=2720.0,
+         max_stroke=1.0)])  # paper-malmedahl at ~critical damping (bench/closed_loop.py's)
+def test_a_whole_loop_test_is_the_numpy_path_bit_for_bit(monkeypatch, source, spring):
+    params = paper_params(stiffness_source=source, **spring)
+    fast, fast_rows, fast_state = _loop_records(params)
+    monkeypatch.setattr(NewmarkScheme, 'scalar_path', False)
+    monkeypatch.setattr(EnergyBalance, 'scalar_path', False)
+    ref, ref_rows, ref_state = _loop_records(params)
+    assert fast.stepper.scheme._one and not ref.stepper.scheme._one
+    assert fast.state == ref.state == loop.DONE and len(fast_rows) == 2 * 201
+    assert max(abs(r[2][0]) for r in fast_rows) > 0.01  # a real excursion
+    for i, (a, b) in enumerate(zip(fast_rows, ref_rows)):
+        assert [_bits(x) for x in a] == [_bits(x) for x in b], i
+    assert [_bits(x) for x in fast_state] == [_bits(x) for x in ref_state]
+    assert max(abs(r[-1]) for r in fast_rows[1::2]) < 1e-3  # the balance closes (physics)
+
+
+def _structure(coupling):
+    # one DOF with a numerical spring, damping and a coupling other than 1; no load at first
+    # (the rest at u0 = 0 gives exact zeros and, through the coupling, negative zeros), then
+    # up to 7 kN that compresses the specimen
+    def load(t):
+        return np.array([0.0 if t < 0.05 else math.copysign(7000.0, coupling)
+                         * math.sin(9.0 * t) ** 2])
+    return Structure(mass=[[200.0]], damping=[[3000.0]], stiffness=[[2.5e4]],
+                     coupling=[[coupling]], load=load)
+
+
+def _run(cls, source, coupling, dt, n=400):
+    spring = make_spring({})  # the toroidal bellows: hardening in compression
+    f0 = spring.force(0.0)
+    rows = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        scheme = cls(_structure(coupling), dt, k_initial=[spring.stiffness(0.0)], r0=[0.0],
+                     stiffness_source=source,
+                     stiffness=lambda s: np.array([spring.stiffness(float(s[0]))]))
+        for i in range(n):
+            s = scheme.propose()
+            reached = None if i % 3 else s * (1.0 - 1e-4)  # a rig short of the command
+            at = s if reached is None else reached
+            st = scheme.commit([spring.force(float(at[0])) - f0], reached)
+            rows.append([s, scheme.proposal is None, st.n, st.t, st.u, st.v, st.a, st.r, st.k,
+                         scheme.dt_max(), scheme.status])
+    messages = [str(w.message) for w in caught if w.category is AccuracyWarning]
+    return scheme, rows, messages
+
+
+@pytest.mark.parametrize('source', ['model', 'measured'])
+@pytest.mark.parametrize('coupling, dt', [(1.0, 0.012), (-0.7, 0.0165)])
+def test_the_scheme_driven_directly_is_the_numpy_path_bit_for_bit(source, coupling, dt):
+    # dt below Eq. 28's limit at rest, above it where the hardening bellows is compressed
+    fast, fast_rows, fast_warned = _run(NewmarkScheme, source, coupling, dt)
+    ref, ref_rows, ref_warned = _run(_NumpyPath, source, coupling, dt)
+    assert fast._one and not ref._one
+    zeros = [r[4][0] for r in fast_rows if r[4][0] == 0.0]
+    assert zeros and math.copysign(1.0, fast_rows[0][0][0]) == math.copysign(
+        1.0, ref_rows[0][0][0])  # the rest: exact zeros, and the command's sign of zero
+    for i, (a, b) in enumerate(zip(fast_rows, ref_rows)):
+        assert a[-1] == b[-1] and a[1] == b[1], i
+        assert [_bits(x) for x in a[:1] + a[2:-1]] == [_bits(x) for x in b[:1] + b[2:-1]], i
+    assert fast_warned == ref_warned and fast.n_accuracy_warnings == ref.n_accuracy_warnings
+    assert fast.n_accuracy_warnings >= 2 and fast_warned[0].startswith(f'dt = {dt} s exceeds')
+    assert len(fast_warned) == fast.n_accuracy_warnings
+    assert fast.estimator.n_fallbacks == ref.estimator.n_fallbacks
+    # the physics: the steps are beyond the limit only where the tangent is large
+    assert min(r[-2] for r in fast_rows) < dt < fast_rows[0][-2]
+
+
+def _refusal(cls, action):
+    spring = make_spring({})
+    scheme = cls(_structure(1.0), 1e-3, k_initial=[spring.stiffness(0.0)], r0=[0.0],
+                 stiffness_source='model', stiffness=lambda s: BAD_STIFFNESS[0])
+    scheme.propose()
+    before = [_bits(x) for x in (scheme.state.u, scheme.state.v, scheme.state.a)]
+    with pytest.raises((ValueError, FloatingPointError, RuntimeError)) as info:
+        action(scheme)
+    after = [_bits(x) for x in (scheme.state.u, scheme.state.v, scheme.state.a)]
+    assert after == before and scheme.state.n == 0  # nothing changed
+    return type(info.value), str(info.value)
+
+
+BAD_STIFFNESS = [None]
+
+
+@pytest.mark.parametrize('stiffness, action', [
+    ([1e5], lambda s: s.commit([math.nan])),
+    ([1e5], lambda s: s.commit([1.0], [math.inf])),
+    ([1e5], lambda s: s.commit(['x'])),
+    ([math.nan], lambda s: s.commit([1.0])),
+    ([-1e12], lambda s: s.commit([1.0])),          # a non-positive effective mass
+])
+def test_refusals_are_the_numpy_path_s_word_for_word(stiffness, action):
+    BAD_STIFFNESS[0] = stiffness
+    fast, ref = _refusal(NewmarkScheme, action), _refusal(_NumpyPath, action)
+    assert fast == ref
+
+
+def test_a_non_finite_command_is_refused_with_the_numpy_path_s_words():
+    def build(cls):
+        return cls(Structure(mass=[[1e-300]], damping=[[0.0]], stiffness=[[0.0]],
+                             coupling=[[1.0]], load=lambda t: np.array([1e300])), 1.0,
+                   k_initial=[1.0])
+    messages = []
+    for cls in (NewmarkScheme, _NumpyPath):
+        with pytest.raises(FloatingPointError) as info:
+            build(cls).propose()
+        messages.append(str(info.value))
+    assert messages[0] == messages[1] == 'displacement command is nan m at t = 1.0 s'
+
+
+def test_a_commit_without_a_proposal_is_refused_on_both_paths():
+    for cls in (NewmarkScheme, _NumpyPath):
+        scheme = cls(_structure(1.0), 1e-3, k_initial=[1e5])
+        for commit in (scheme.commit, scheme._commit):
+            with pytest.raises(RuntimeError, match=r'^commit\(\) called without a pending '
+                                                   r'propose\(\)$'):
+                commit([1.0])
+        scheme.propose()
+        scheme.commit([1.0])
+        with pytest.raises(RuntimeError, match='without a pending'):
+            scheme.commit([1.0])
+        assert scheme.state.n == 1
+
+
+def test_dt_max_of_floats_is_the_array_path_s():
+    m = 340.0
+    for k in (31200.0, 1.0, 5e-324, 1e300, math.inf, 0.0, -0.0, -5.0, math.nan):
+        fast, array = dt_max(m, k), dt_max(m, np.float64(k))
+        assert type(fast) is float and _bits(fast) == _bits(array), k
+    assert dt_max(m, 0.0) == math.inf and dt_max(m, math.nan) == math.inf
+    # Eq. 28: a tenth of the natural period 2 pi sqrt(M / K)
+    assert dt_max(m, 31200.0) == pytest.approx(0.2 * math.pi * math.sqrt(m / 31200.0),
+                                               rel=1e-15)
+
+
+def test_the_structure_evaluates_its_load_once_per_time():
+    calls = []
+
+    def load(t):
+        calls.append(t)
+        return np.array([2.0 * t, -t])
+    st = Structure(mass=np.eye(2), damping=np.zeros((2, 2)), stiffness=np.zeros((2, 2)),
+                   coupling=[[1.0, -1.0]], load=load)
+    f = st.force(0.5)
+    assert st.force(0.5) is f and calls == [0.5] and list(f) == [1.0, -0.5]
+    assert list(st.force(0.25)) == [0.5, -0.25] and calls == [0.5, 0.25]
+    assert list(st.force(0.5)) == [1.0, -0.5] and calls == [0.5, 0.25, 0.5]
+    # a list or a float load is taken as before; a non-finite one is refused every time
+    assert list(Structure(mass=[[1.0]], damping=[[0.0]], stiffness=[[0.0]], coupling=[[1.0]],
+                          load=lambda t: 3.0).force(0.0)) == [3.0]
+    bad = Structure(mass=[[1.0]], damping=[[0.0]], stiffness=[[0.0]], coupling=[[1.0]],
+                    load=lambda t: [math.nan], name='probe')
+    for _ in range(2):
+        with pytest.raises(ValueError, match=r'probe: load returned array\(\[nan\]\) N at '
+                                             r't = 0.1 s'):
+            bad.force(0.1)
