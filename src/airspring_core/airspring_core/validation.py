@@ -79,6 +79,9 @@ def polytropic_exponent(name, value):
     return n
 
 
+_FLOATS = (float, np.float64)
+
+
 def stroke_array(stroke, min_stroke, max_stroke, name='stroke'):
     """Convert a stroke (float or array) to a float ndarray and check its range.
 
@@ -87,6 +90,9 @@ def stroke_array(stroke, min_stroke, max_stroke, name='stroke'):
     :param max_stroke: largest admissible compression stroke [m]
     :returns: (ndarray of float, True if the input was a scalar)
     """
+    if type(stroke) in _FLOATS and min_stroke <= stroke <= max_stroke and math.isfinite(stroke):
+        # the per-step scalar within range (a model's every call): the checks below pass it
+        return np.asarray(stroke, dtype=float), True
     s = np.asarray(stroke, dtype=float)
     bad = ~np.isfinite(s)
     if bad.any():

@@ -87,6 +87,30 @@ def _stroke_limits(area, volume, low, high, n=2049):
     return out[0], out[1]
 
 
+class _PolynomialValue:
+    """A numpy Polynomial's value at x (a float, a numpy scalar or an array): its __call__'s
+    arithmetic, the domain map off + scl x and then polyval's Horner steps
+    c0 = c[-1] + x 0, c0 = c[-i] + c0 x, with the map's parameters and the coefficients set up
+    once instead of at every call; the same numbers bit for bit (test_bellows_polynomial)."""
+
+    __slots__ = ('polynomial', '_off', '_scl', '_coef')
+
+    def __init__(self, polynomial):
+        self.polynomial = polynomial
+        self._off, self._scl = polynomial.mapparms()
+        self._coef = tuple(polynomial.coef[::-1])  # np.float64, highest order first
+
+    def __call__(self, x):
+        if type(x) is np.ndarray and x.ndim == 0:
+            x = x[()]  # a 0-d array as its numpy scalar: the same arithmetic
+        x = self._off + self._scl * x
+        first, *rest = self._coef
+        c0 = first + x * 0
+        for c in rest:
+            c0 = c + c0 * x
+        return c0
+
+
 class ToroidalBellows:
     """Single-cell toroidal bellows: outer semi-torus plus cylindrical core, polynomial volume.
 
@@ -127,9 +151,10 @@ class ToroidalBellows:
                     4.0 * pi / 35.0)
         else:
             area = (pi * (big_r ** 2 + 4.0 / 9.0 * r * r), slope)
-        self._area = np.polynomial.Polynomial(area)
-        self._darea = self._area.deriv()
-        self._dv = -self._area.integ()  # V(s) - V(0), zero at s = 0
+        area = np.polynomial.Polynomial(area)
+        self._area = _PolynomialValue(area)
+        self._darea = _PolynomialValue(area.deriv())
+        self._dv = _PolynomialValue(-area.integ())  # V(s) - V(0), zero at s = 0
         self.volume0 = (pi * pi * big_r * r * r + 4.0 / 3.0 * pi * r ** 3
                         + 2.0 * pi * big_r ** 2 * r)
         if self._area(0.0) <= 0.0:
