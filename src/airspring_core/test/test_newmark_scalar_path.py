@@ -207,3 +207,73 @@ def test_the_structure_evaluates_its_load_once_per_time():
         with pytest.raises(ValueError, match=r'probe: load returned array\(\[nan\]\) N at '
                                              r't = 0.1 s'):
             bad.force(0.1)
+
+
+class _EigenvaluesEveryStep(NewmarkScheme):
+    def _surely_accurate(self, k):
+        return False
+
+
+def test_the_n_dof_accuracy_check_without_eigenvalues_never_misses_a_crossing():
+    """Eq. 28 for n DOFs: where the Rayleigh bound says dt is within the limit, the eigenvalues
+    say so too (random symmetric M > 0, K and tangents, near the limit and far from it)."""
+    rng = np.random.default_rng(7)
+    checked = skipped = 0
+    for _ in range(400):
+        n, k = rng.integers(2, 5), rng.integers(1, 4)
+        a = rng.normal(size=(n, n))
+        mass = a @ a.T + n * np.eye(n) if rng.random() < 0.5 else np.diag(rng.uniform(1, 2e3, n))
+        b = rng.normal(size=(n, n)) * 1e4
+        stiffness = 0.5 * (b + b.T) + 3e4 * n * np.eye(n)
+        st = Structure(mass=mass, damping=np.zeros((n, n)), stiffness=stiffness,
+                       coupling=rng.normal(size=(k, n)), load=lambda t, n=n: np.zeros(n))
+        tangents = rng.uniform(1e3, 1e6, k)
+        exact = _EigenvaluesEveryStep(st, 1.0, k_initial=tangents)
+        dt = exact._dt_max(tangents) * rng.uniform(0.05, 2.0)
+        scheme = NewmarkScheme(st, dt, k_initial=tangents)
+        assert scheme._mass_floor is not None
+        if scheme._surely_accurate(tangents):
+            checked += 1
+            assert not dt > exact._dt_max(tangents), (dt, exact._dt_max(tangents))
+            assert scheme.n_accuracy_warnings == 0
+        else:
+            skipped += 1
+    assert checked > 50 and skipped > 50  # both sides of the margin were met
+
+
+class _Counted(NewmarkScheme):
+    def _surely_accurate(self, k):
+        sure = super()._surely_accurate(k)
+        self.sure = getattr(self, 'sure', 0) + sure
+        return sure
+
+
+def test_an_n_dof_run_warns_as_the_eigenvalues_do():
+    # 2 DOFs, the specimen (the hardening bellows) on the first, a soft numerical spring on the
+    # second: the Rayleigh bound is the first DOF's omega^2 itself. dt just within half the
+    # limit at rest: the steps near rest skip the eigenvalues, the compression crosses the
+    # limit itself (a tangent 4 times the initial one)
+    spring = make_spring({})
+    f0 = spring.force(0.0)
+    st = Structure(mass=np.diag([100.0, 100.0]), damping=np.diag([3000.0, 10.0]),
+                   stiffness=np.diag([0.0, 1e3]), coupling=[[1.0, 0.0]],
+                   load=lambda t: np.array([5e4 * math.sin(3.0 * t) ** 2, 0.0]))
+    k0 = [spring.stiffness(0.0)]
+    dt = 0.999 * 0.5 * _EigenvaluesEveryStep(st, 1.0, k_initial=k0)._dt_max(np.array(k0))
+    runs = []
+    for cls in (_Counted, _EigenvaluesEveryStep):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter('always')
+            scheme = cls(st, dt, k_initial=k0, stiffness_source='model',
+                         stiffness=lambda s: np.array([spring.stiffness(float(s[0]))]))
+            rows = []
+            for _ in range(1200):
+                s = scheme.propose()
+                rows.append(_bits(scheme.commit([spring.force(float(s[0])) - f0]).u))
+        runs.append((rows, scheme.n_accuracy_warnings,
+                     [str(w.message) for w in caught if w.category is AccuracyWarning]))
+        if cls is _Counted:
+            sure = scheme.sure
+    assert runs[0] == runs[1]
+    assert 10 < sure < 1200 and runs[0][1] >= 1  # both paths taken, the limit crossed
+    assert runs[0][2][0].endswith('for the 2-DOF tangent')

@@ -227,6 +227,17 @@ class NewmarkState:
 
 # --- the scheme: n DOFs, k specimens --------------------------------------------------------
 
+def _mass_floor(mass, stiffness) -> Optional[float]:
+    '''The smallest eigenvalue of M [kg] for :meth:`NewmarkScheme._surely_accurate`, when M
+    and K are symmetric, M positive definite and n > 1; else None (the eigenvalues every
+    step).'''
+    if mass.shape[0] < 2 or not (np.array_equal(mass, mass.T)
+                                 and np.array_equal(stiffness, stiffness.T)):
+        return None
+    floor = float(np.linalg.eigvalsh(mass).min())
+    return floor if floor > 0.0 else None
+
+
 def _text(x) -> str:
     x = np.asarray(x, dtype=float)
     return repr(float(x.flat[0])) if x.size == 1 else repr(x.tolist())
@@ -299,6 +310,7 @@ class NewmarkScheme:
         self.n_steps = 0
         self.n_accuracy_warnings = 0
         self._dt_exceeded = False
+        self._mass_floor = _mass_floor(self.mass, self.stiffness_matrix)
         self.state = SchemeState(0, t0, u0, v0, a0, r0, k0)
         self._check_accuracy(self._current()[4])
 
@@ -473,7 +485,20 @@ class NewmarkScheme:
         self._limit_of = (kt, limit)
         return limit
 
+    def _surely_accurate(self, k) -> bool:
+        '''True when dt is below Eq. 28's limit for the tangent of k by a margin, without its
+        eigenvalues: for symmetric M > 0 and K_t, omega_max^2 <= lambda_max(K_t) / lambda_min(M)
+        <= ||K_t||_inf / lambda_min(M) (Rayleigh), and dt within half the limit of that bound
+        (a factor 4 in omega^2, far beyond rounding) is within the limit itself.'''
+        if self._mass_floor is None:
+            return False
+        bound = float(np.abs(self._tangent(k)).sum(axis=1).max()) / self._mass_floor
+        return self.dt <= 0.5 * dt_max(1.0, bound)
+
     def _check_accuracy(self, k) -> None:
+        if self._surely_accurate(k):
+            self._dt_exceeded = False
+            return
         limit = self._dt_max(k)
         if self.dt > limit:
             if not self._dt_exceeded:
