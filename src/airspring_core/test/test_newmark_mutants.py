@@ -244,14 +244,19 @@ def test_measured_strokes_of_a_square_coupling_set_the_displacements():
     assert s.k[0] == pytest.approx(4e4, rel=1e-12)
 
 
+class _NumpyPath(NewmarkScheme):
+    scalar_path = False  # the 1 x 1 arrays' branch, the reference of the float path
+
+
+@pytest.mark.parametrize('cls', [NewmarkScheme, _NumpyPath])
 @pytest.mark.parametrize('damping', [0.0, 2.0])
-def test_the_effective_mass_refusal_at_its_boundary(damping):
+def test_the_effective_mass_refusal_at_its_boundary(damping, cls):
     # M + dt/2 C + dt^2/4 k = 0 exactly for k = -4 (M + dt/2 C) / dt^2 (M = 1, dt = 0.5)
     m, dt = 1.0, 0.5
     k_zero = -4.0 * (m + 0.5 * dt * damping) / (dt * dt)
 
     def scheme_with(k):
-        return NewmarkScheme(sdof({'mass': m, 'damping': damping}, lambda t: 0.0), dt,
+        return cls(sdof({'mass': m, 'damping': damping}, lambda t: 0.0), dt,
                              k_initial=[1.0], stiffness_source='model', stiffness=lambda s: [k])
     with warnings.catch_warnings():
         warnings.simplefilter('ignore', AccuracyWarning)

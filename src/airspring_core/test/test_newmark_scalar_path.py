@@ -277,3 +277,103 @@ def test_an_n_dof_run_warns_as_the_eigenvalues_do():
     assert runs[0] == runs[1]
     assert 10 < sure < 1200 and runs[0][1] >= 1  # both paths taken, the limit crossed
     assert runs[0][2][0].endswith('for the 2-DOF tangent')
+
+
+def test_the_rayleigh_bound_is_taken_only_for_symmetric_m_and_k_and_m_positive_definite():
+    from airspring_core.schemes.newmark import _mass_floor
+    k = np.diag([0.0, 1e4])
+    assert _mass_floor(np.diag([0.5, 0.7]), k) == 0.5                  # below 1 kg too
+    assert _mass_floor(np.array([[2.0, 1.0], [1.0, 2.0]]), k) == pytest.approx(1.0, rel=1e-15)
+    assert _mass_floor(np.diag([1.0, 0.0]), k) is None                 # singular
+    assert _mass_floor(np.diag([1.0, -1.0]), k) is None                # indefinite
+    assert _mass_floor(np.array([[2.0, 1.0], [0.0, 2.0]]), k) is None  # M not symmetric
+    assert _mass_floor(np.eye(2), np.array([[0.0, 1.0], [0.0, 0.0]])) is None  # K not symmetric
+    assert _mass_floor(np.array([[3.0]]), np.array([[0.0]])) is None   # one DOF: the division
+    # an indefinite mass is checked by its eigenvalues: omega^2 = 1e6 1/s^2 of the first DOF
+    # puts Eq. 28's limit at 0.2 pi / 1e3 s < dt = 1 ms
+    st = Structure(mass=np.diag([1.0, -1.0]), damping=np.zeros((2, 2)), stiffness=k,
+                   coupling=[[1.0, 0.0]], load=lambda t: np.zeros(2))
+    with pytest.warns(AccuracyWarning, match=r'dt_max = 0.000628319 s \(Eq. 28\) for the '
+                                             r'2-DOF tangent'):
+        NewmarkScheme(st, 1e-3, k_initial=[1e6])
+
+
+def test_dt_max_of_masses_and_one_stiffness_and_of_numpy_scalars():
+    masses = np.array([340.0, 50.0])
+    got = dt_max(masses, 31200.0)  # the array path: one limit per mass
+    assert got.shape == (2,)
+    assert list(got) == [dt_max(340.0, 31200.0), dt_max(50.0, 31200.0)]
+    for args in ((340.0, np.float64(31200.0)), (np.float64(340.0), 31200.0), (340, 31200.0)):
+        assert type(dt_max(*args)) is float and dt_max(*args) == dt_max(340.0, 31200.0)
+
+
+def test_the_stepper_hands_the_stroke_reached_to_any_scheme():
+    from airspring_core.schemes.newmark import NewmarkStepper
+    from airspring_core.schemes import make_scheme
+    from airspring_core.structures import sdof
+    load = lambda t: 1000.0
+    stepper = NewmarkStepper(50.0, 10.0, 1e-3, load, 1e5, scheme='alpha_os',
+                             scheme_options={'alpha': -0.1})
+    scheme = make_scheme('alpha_os', sdof({'mass': 50.0, 'damping': 10.0}, load), 1e-3,
+                         k_initial=[1e5], u0=[0.0], v0=[0.0], r0=[0.0], alpha=-0.1,
+                         min_increment=1e-6)
+    for i in range(1, 6):
+        u = stepper.propose()
+        assert u == float(scheme.propose()[0])
+        reached = 0.9 * u + 1e-5 * i  # a rig short of the command: the tangent's secant
+        a = stepper.commit(1.2e5 * reached, u_measured=reached)
+        b = scheme.commit([1.2e5 * reached], [reached])
+        assert (a.u, a.k) == (float(b.u[0]), float(b.k[0]))
+    assert a.k == pytest.approx(1.2e5, rel=1e-9)  # the secant of the reached strokes
+
+
+def test_a_step_within_the_bound_then_one_beyond_the_limit_warns():
+    # 2 DOFs, the Rayleigh bound is the first DOF's omega^2: dt within half its limit at the
+    # initial tangent, then the model tangent jumps tenfold, beyond the limit itself
+    st = Structure(mass=np.diag([100.0, 100.0]), damping=np.zeros((2, 2)),
+                   stiffness=np.diag([0.0, 1e3]), coupling=[[1.0, 0.0]],
+                   load=lambda t: np.array([100.0, 0.0]))
+    k0 = 1e5
+    dt = 0.9 * 0.5 * _EigenvaluesEveryStep(st, 1.0, k_initial=[k0])._dt_max(np.array([k0]))
+    counts = []
+    for cls in (_Counted, _EigenvaluesEveryStep):
+        calls = []
+
+        def stiffness(s):
+            calls.append(1)
+            return np.array([k0 if len(calls) == 1 else 10.0 * k0])
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter('always')
+            scheme = cls(st, dt, k_initial=[k0], stiffness_source='model', stiffness=stiffness)
+            for _ in range(3):
+                scheme.propose()
+                scheme.commit([k0 * 1e-3])
+        counts.append([str(w.message) for w in caught if w.category is AccuracyWarning])
+        if cls is _Counted:
+            assert scheme.sure == 2  # the initial tangent and step 1's
+    assert counts[0] == counts[1] and len(counts[0]) == 1
+
+
+def test_the_strokes_reached_set_the_displacements_of_a_square_coupling_only():
+    spring_k = 1e5
+    for coupling in ([[-0.7]], [[1.0, 0.0], [1.0, 1.0]], [[-1.0, 1.0]]):
+        k = len(coupling)
+        n = len(coupling[0])
+        st = Structure(mass=np.diag([50.0] * n), damping=np.zeros((n, n)),
+                       stiffness=np.diag([0.0] * (n - 1) + [2e5]), coupling=coupling,
+                       load=lambda t, n=n: np.array([500.0] + [0.0] * (n - 1)))
+        a = NewmarkScheme(st, 1e-3, k_initial=[spring_k] * k)
+        b = NewmarkScheme(st, 1e-3, k_initial=[spring_k] * k)
+        s = a.propose()
+        assert list(s) == list(b.propose())
+        reached = s * (1.0 - 1e-3)  # a rig short of the command
+        sa = a.commit(spring_k * reached, reached)
+        sb = b.commit(spring_k * reached)
+        assert a.n_steps == 1 and b.n_steps == 1 and sa.n == 1
+        if k == n:  # the reached strokes are the displacements: u = L^-1 s
+            assert _bits(sa.u) == _bits(np.linalg.solve(np.array(coupling), reached) if n > 1
+                                        else reached / coupling[0][0])
+        else:       # otherwise they set only the tangent estimate (Eq. 22)
+            assert _bits(sa.u) == _bits(sb.u)
+        assert _bits(sa.k) != _bits(sb.k)  # the estimate of the reached strokes
+        assert sa.k == pytest.approx(spring_k, rel=1e-9)  # the secant of a linear spring
