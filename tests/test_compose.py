@@ -24,6 +24,8 @@ from airspring_integrator.bag import bag_series, read_bag
 from test_failures import AIRSPRING, alive, descendants
 from test_stranger import HELPER
 
+LISTENER = HELPER.parent / 'listener.py'
+
 CASE = 'paper-step-10kN'
 STEPS = 300
 SERIES = ('step', 't', 'stroke_command', 'stroke', 'force', 'pressure_setpoint', 'pressure',
@@ -97,8 +99,9 @@ def test_composed_run_records_the_same_topics_and_message_counts(both):
 def test_a_strangers_commands_reach_nothing_in_the_composed_process(tmp_path):
     """The composed rig and pressure controller take their commands from the integrator beside
     them, in-process: they have no DDS subscription to the command topics, so a stranger's
-    commands reach neither (no refusal to report); the recorder, a process of its own, records
-    all three as rejected, and the actuator held the integrator's strokes only."""
+    commands reach neither (no refusal to report); the recorder beside them keeps its DDS
+    subscriptions and records all three as rejected, and the actuator held the integrator's
+    strokes only."""
     # The stranger waits for 2 readers of its commands (the recorder and its own sniffer) and 1
     # of its set-points (the recorder): the composed nodes are none of them.
     stranger = subprocess.Popen([sys.executable, str(HELPER), '50', '2', '1'],
@@ -132,6 +135,42 @@ def test_a_strangers_commands_reach_nothing_in_the_composed_process(tmp_path):
           'rejected, none heard by the composed nodes')
 
 
+def test_a_reader_in_another_process_gets_every_message_and_the_bag_each_once(tmp_path):
+    """With the recorder in the composed process, what no other process reads is recorded
+    in-process and never written to DDS; once another process reads a topic, its messages go
+    through DDS, and the recorder takes them from there. Either way the bag holds each
+    message once, and the other reader gets every message from its joining on, the same."""
+    topics = ('displacement_command', 'specimen/stroke', 'reaction')
+    listener = subprocess.Popen([sys.executable, str(LISTENER), str(tmp_path / 'heard.json'),
+                                 *topics], stdout=subprocess.PIPE, text=True,
+                                env=dict(os.environ))
+    try:
+        assert listener.stdout.readline().strip() == 'ready'
+        # 1,000 steps of 5 ms or more: discovery matches the listener (in up to about 2 s)
+        # well before the last. (At 2 ms the rig's delayed answer was published twice now
+        # and then: steps 1 and 2 twice in the bag and at the listener, before
+        # lifecycle.one_shot fired only once.)
+        n = 1000
+        summary = _run(tmp_path, 'bag', True, {'delay': 0.005, 'duration': n * 1e-3},
+                       env={'ROS_DOMAIN_ID': os.environ['ROS_DOMAIN_ID']})
+        time.sleep(0.5)
+        listener.send_signal(signal.SIGTERM)
+        listener.wait(timeout=30)
+    finally:
+        if listener.poll() is None:
+            listener.kill()
+            listener.wait()
+    assert summary['exit_code'] == 0 and summary['final_state'] == 'DONE', summary['reason']
+    heard = json.loads((tmp_path / 'heard.json').read_text())
+    record = read_bag(tmp_path / 'bag')
+    for topic, field in zip(topics, ('stroke', 'stroke', 'force')):
+        bag = [[int(m.step), getattr(m, field)] for _, m in record.topic(f'/{topic}')]
+        assert [s for s, _ in bag] == list(range(n + 1)), topic  # each once, in order
+        got = [[step, fields[field]] for step, fields in heard[topic]]
+        assert len(got) > n // 2, (topic, len(got))  # the listener heard most of the test
+        assert got == bag[len(bag) - len(got):], topic  # and from its joining on, all of it
+
+
 def test_ctrl_c_of_a_composed_run_exits_130_and_stops_everything(tmp_path):
     run = subprocess.Popen([AIRSPRING, 'run', '--compose', '--case', CASE, '--set',
                             'delay=0.02', '--bag', 'bag'], cwd=tmp_path, stdout=subprocess.PIPE,
@@ -150,8 +189,8 @@ def test_ctrl_c_of_a_composed_run_exits_130_and_stops_everything(tmp_path):
     time.sleep(0.5)
     assert run.returncode == 130, stderr
     assert 'Traceback' not in stderr and 'KeyboardInterrupt' not in stderr, stderr
-    # the recorder and the one composed process (integrator, rig, bellows, pressure controller)
-    assert len(seen) == 2, seen
+    # the one composed process (recorder, integrator, rig, bellows, pressure controller)
+    assert len(seen) == 1, seen
     assert [p for p in seen if alive(p)] == []
     assert read_bag(tmp_path / 'bag').complete
 

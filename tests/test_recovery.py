@@ -80,14 +80,20 @@ def test_killed_rig_holds_then_resumes_after_restart(tmp_path, reference):
     assert committed == sorted(committed)
 
 
-def test_whole_run_killed_then_resumed_from_its_bag(tmp_path, reference):
+@pytest.mark.parametrize('compose', [False, True], ids=['separate', 'composed'])
+def test_whole_run_killed_then_resumed_from_its_bag(tmp_path, reference, compose):
+    # Composed, the recorder is in the one process with the integrator and the sim nodes, and
+    # records what they exchange in-process: the kill takes it down with them.
+    flag = ['--compose'] if compose else []
     run = subprocess.Popen([AIRSPRING, 'run', '--case', CASE, '--set', 'delay=0.01',
-                            '--bag', 'crashed'], cwd=tmp_path, stderr=subprocess.PIPE, text=True)
+                            '--bag', 'crashed', *flag], cwd=tmp_path, stderr=subprocess.PIPE,
+                           text=True)
     bag = tmp_path / 'crashed'
     wait_for_progress(run, 30)
     # A PC crash: every process of the run dies at once (the nodes first, or they would be
     # told to stop cleanly when their parent dies).
     pids = [*children(run.pid), run.pid]
+    assert len(pids) == (2 if compose else 6), [cmdline(p) for p in pids]
     for pid in pids:
         os.kill(pid, signal.SIGKILL)
     run.wait()
@@ -97,7 +103,8 @@ def test_whole_run_killed_then_resumed_from_its_bag(tmp_path, reference):
     crashed = bag_series(bag)
     assert not crashed.complete and 10 <= len(crashed) < 201
     out = subprocess.run([AIRSPRING, 'run', '--resume', 'crashed', '--bag', 'resumed',
-                          '--json'], capture_output=True, text=True, timeout=180, cwd=tmp_path)
+                          '--json', *flag], capture_output=True, text=True, timeout=180,
+                         cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     summary = json.loads(out.stdout)
     assert summary['complete'] and summary['final_state'] == 'DONE'

@@ -78,6 +78,8 @@ def test_node_executable_starts_and_joins_the_graph(package, name, tmp_path):
                 'replay_rig': ['-p', f'replay_table:={table}'],
                 # with its rig in the process a started test would finish and exit
                 'integrator_sim_composed': ['-p', 'autostart:=false'],
+                'integrator_sim_recorded': ['-p', 'autostart:=false',
+                                            '-p', f'bag:={tmp_path / "bag"}'],
                 # no device here either (see below)
                 'integrator_hw_composed': ['-p', 'autostart:=false',
                                            '-p', 'autostart_lifecycle:=false']}
@@ -89,6 +91,7 @@ def test_node_executable_starts_and_joins_the_graph(package, name, tmp_path):
     sim = tuple(n for _, _, n in topology.BACKENDS['sim'])
     names = {'replay_rig': ('rig',), 'sim_composed': sim,
              'integrator_sim_composed': sim + ('integrator',),
+             'integrator_sim_recorded': sim + ('integrator', 'recorder'),
              'integrator_hw_composed': ('rig', 'pressure_controller', 'integrator'),
              }.get(name, (name,))
     proc = NodeProcess(package, name, ros_args=required.get(name, []))

@@ -31,6 +31,7 @@ setup(
             'integrator = airspring_integrator.integrator_node:main',
             'live = airspring_integrator.live:main',
             'integrator_sim_composed = airspring_integrator.composed:main',
+            'integrator_sim_recorded = airspring_integrator.composed:main_recorded',
             'integrator_hw_composed = airspring_integrator.composed:main_hw',
         ],
     },

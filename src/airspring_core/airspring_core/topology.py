@@ -169,6 +169,9 @@ BACKENDS = {
 # on one executor (`airspring run --compose`).
 COMPOSED = {'sim': ('airspring_integrator', 'integrator_sim_composed'),
             'hw': ('airspring_integrator', 'integrator_hw_composed')}
+# backend -> the one executable that runs the recorder too, with the integrator and the
+# backend's nodes (`airspring run --compose` of one specimen).
+COMPOSED_RECORDED = {'sim': ('airspring_integrator', 'integrator_sim_recorded')}
 # backend -> the one executable that runs the backend's rig-side nodes alone in one process (a
 # corner of a vehicle with `airspring run --compose`; a rig host of its own).
 RIG_SIDE_COMPOSED = {'sim': ('airspring_rig_sim', 'sim_composed')}

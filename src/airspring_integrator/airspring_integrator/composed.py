@@ -5,7 +5,9 @@ components named in `topology.COMPONENTS` and loaded by name (this package impor
 package's nodes), built in that order from the same parameters file, then the integrator. Every
 check stays where it was: the rig and the pressure controller verify the authentication tag of
 each command and set-point and apply their interlocks and step gates, and the integrator keeps
-its step gate and the recorder's commit gate. The recorder runs in a process of its own.
+its step gate and the recorder's commit gate. The recorder runs in a process of its own, or,
+for the sim backend, in this one too (`integrator_sim_recorded`, what `airspring run --compose`
+starts for one specimen).
 
 With the sim backend every message between the nodes of this process is handed over
 in-process (`topology.COMPOSED_LOCAL_TOPICS`: command, set-point, reaction, pressure, the
@@ -13,7 +15,10 @@ specimen's stroke and force) and still published to DDS for the record and every
 The rig and the pressure controller have no DDS subscription to the command and set-point
 then: a stranger's commands reach nothing in this process (the recorder still records them,
 under `<topic>_rejected`), and the rig's and controller's own checks (tag, interlock, step
-gate) still apply to every command the integrator hands them. The hardware bridge nodes keep
+gate) still apply to every command the integrator hands them. With the recorder in the
+process, a publication that no other process reads is not written to DDS at all: the recorder
+gets its CDR bytes in-process (`airspring_ros.LocalDelivery`), and its DDS subscriptions stay,
+so that it still records every other process's publications. The hardware bridge nodes keep
 their device worker threads; they create their endpoints on configure and activate, so all
 their topics go through DDS.
 """
@@ -22,22 +27,33 @@ from airspring_core import topology
 from airspring_ros import LocalDelivery, load_component, run_nodes
 
 
-def factories(backend: str = 'sim') -> list:
-    """The node classes of the composed process of `backend`, in the order they are built."""
+def factories(backend: str = 'sim', record: bool = False) -> list:
+    """The node classes of the composed process of `backend` (with `record`, the recorder
+    first), in the order they are built."""
     from airspring_integrator.integrator_node import IntegratorNode
-    return [load_component(name) for name in topology.COMPONENTS[backend]] + [IntegratorNode]
+    from airspring_integrator.recorder_node import Recorder
+    return [Recorder] * record + [load_component(name) for name in topology.COMPONENTS[backend]] \
+        + [IntegratorNode]
 
 
 def deliver_locally(nodes) -> LocalDelivery:
     """`topology.COMPOSED_LOCAL_TOPICS` in-process between all the nodes, the integrator's
-    included."""
-    return LocalDelivery(nodes, topology.COMPOSED_LOCAL_TOPICS)
+    included, and to the recorder among them."""
+    from airspring_integrator.recorder_node import Recorder
+    return LocalDelivery(nodes, topology.COMPOSED_LOCAL_TOPICS,
+                         recorders=[n for n in nodes if isinstance(n, Recorder)])
 
 
 def main(args=None):
     """`integrator_sim_composed`: the integrator with the simulated rig, bellows and pressure
     controller."""
     raise SystemExit(run_nodes(factories('sim'), args=args, setup=deliver_locally))
+
+
+def main_recorded(args=None):
+    """`integrator_sim_recorded`: the recorder, the integrator and the simulated rig, bellows
+    and pressure controller in one process (parameter `bag` as for `recorder`)."""
+    raise SystemExit(run_nodes(factories('sim', record=True), args=args, setup=deliver_locally))
 
 
 def main_hw(args=None):

@@ -25,7 +25,7 @@ import time
 from airspring_core import auth
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from airspring_msgs.msg import TestStatus
 from std_msgs.msg import Int64, String
 
@@ -122,6 +122,7 @@ class Recorder(Node):
                                    'cleanly; use storage sqlite3 to survive a crash')
         self._clock = self.get_clock()
         self.failed = None  # the write error that stopped recording, if any
+        self.final_recorded = False  # a DONE or ABORTED status is in the bag
         self.exit_code = 0
         self._committed_pub = self.create_publisher(Int64, RECORDER_COMMITTED, PARAMETERS_QOS)
         self._status_pub = self.create_publisher(TestStatus, STATUS, STATUS_QOS)
@@ -154,11 +155,14 @@ class Recorder(Node):
         # event and the parameters are committed at once.
         commit_now = name in (STATUS, topology.LIMIT_EVENT, TEST_PARAMETERS)
 
-        def callback(data: bytes) -> None:
+        def callback(data: bytes, msg=None) -> None:
+            """`data` the message's CDR bytes; `msg` the message itself when it was published
+            in this process (a composed process), so it is not deserialized again."""
             if self.failed is not None:
                 return
             where = topic
-            if signed and self._signer.check(type_name, deserialize_message(data, cls)):
+            if signed and self._signer.check(
+                    type_name, msg if msg is not None else deserialize_message(data, cls)):
                 where = topic + REJECTED_SUFFIX
                 self.rejected += 1
             try:
@@ -172,9 +176,22 @@ class Recorder(Node):
                 return
             if is_status:
                 state, step = state_and_step(data)
+                if state in (TestStatus.STATE_DONE, TestStatus.STATE_ABORTED):
+                    self.final_recorded = True
                 if state != TestStatus.STATE_IDLE:
                     self._committed_pub.publish(Int64(data=int(step)))
         return callback
+
+    def local_callback(self, sub):
+        """The callback of subscription `sub` for a message object published in this process
+        (airspring_ros.LocalDelivery): its CDR bytes are recorded as DDS would deliver them."""
+        callback = sub.callback
+        return lambda msg: callback(serialize_message(msg), msg)
+
+    def flushed(self) -> bool:
+        """The test's final status is recorded, or recording has stopped: in a composed
+        process (`airspring_ros.spin`) the nodes may now be destroyed."""
+        return self.final_recorded or self.failed is not None
 
     def _now_ns(self) -> int:
         """The receive time [ns]: the node's ROS clock, which is the system clock unless

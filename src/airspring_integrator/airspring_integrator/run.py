@@ -515,7 +515,8 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
     committed steps 0..resume_last_step of that bag and the integrator continues after them.
 
     With `compose` the integrator and the rig-side nodes run in one process on one executor
-    (`topology.COMPOSED`: the sim and hw backends; the recorder stays a process of its own).
+    (`topology.COMPOSED`: the sim and hw backends); for one simulated specimen the recorder
+    runs in it too (`topology.COMPOSED_RECORDED`), else in a process of its own.
 
     Exit codes: 0 the test finished and its record is complete; 1 it aborted or its record is
     incomplete; 130 interrupted by the operator (Ctrl-C). Bad input found before anything
@@ -602,6 +603,10 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
     # with several specimens each simulated corner's nodes share one process of their own.
     integrator_exe = topology.COMPOSED[backend] if compose and not specimens else \
         ('airspring_integrator', 'integrator')
+    # ... and for one simulated specimen the recorder too: one process makes the whole test.
+    record_in_process = compose and not specimens and backend in topology.COMPOSED_RECORDED
+    if record_in_process:
+        integrator_exe = topology.COMPOSED_RECORDED[backend]
     if compose:
         nodes = composed_specimen_nodes(nodes) if specimens else []
     procs = []
@@ -633,8 +638,9 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
             if specimens:
                 seed += ['-p', f'specimens:={",".join(specimens)}']
             # An absolute path: `-p bag:=off` or `bag:=2024` would be read as a bool or an int.
-            recorder = start('airspring_integrator', 'recorder', '-p',
-                             f'bag:={bag_path.resolve()}', *seed)
+            recorder_args = ['-p', f'bag:={bag_path.resolve()}', *seed]
+            if not record_in_process:
+                recorder = start('airspring_integrator', 'recorder', *recorder_args)
             for pkg, exe, label, args in nodes:  # (the SDOF's nodes: logs named as before)
                 start(pkg, exe, *args, *node_args.get(exe, []),
                       label=label if '/' in label else exe)
@@ -652,7 +658,8 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
                       flush=True)
             progress = _printer(n_steps) if not quiet else (lambda msg: None)
             monitor = _Monitor(progress)
-            integrator = start(*integrator_exe, '-p', f'wait_for_nodes:={",".join(names)}')
+            integrator = start(*integrator_exe, '-p', f'wait_for_nodes:={",".join(names)}',
+                               *(recorder_args if record_in_process else ()))
             while integrator.poll() is None:
                 monitor.spin(0.1)
                 _raise_if_interrupted()

@@ -14,6 +14,7 @@ dependency the wrong way): callers pass the spec in.
 import functools
 import importlib
 import sys
+import time
 from collections import deque
 from typing import Callable, Dict, Iterable, List, Optional, Sequence
 
@@ -26,6 +27,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 # Process exit codes (the same numbers as airspring_core.topology.EXIT_*).
 EXIT_OK = 0
 EXIT_BAD_PARAMETER = 2
+
+# How long `spin` goes on for a recorder in the process once another node has finished [s].
+FLUSH_TIMEOUT = 2.0
+# ... and once it has what it waited for, how long it goes on for what came just before [s].
+FLUSH_GRACE = 0.05
 
 _HISTORY = {'keep_all': HistoryPolicy.KEEP_ALL, 'keep_last': HistoryPolicy.KEEP_LAST}
 _RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
@@ -92,7 +98,10 @@ class NodeExit(Exception):
 def spin(*nodes: Node, local: Optional['LocalDelivery'] = None) -> None:
     """Spin one node, or several on one executor (a component container), until shutdown or
     until one of them sets its `finished` attribute; with `local` (LocalDelivery), its
-    in-process deliveries after each executor callback.
+    in-process deliveries after each executor callback. A node with a `flushed()` method (the
+    recorder of a composed process) is then spun for until it returns True, at most
+    `FLUSH_TIMEOUT` s, then `FLUSH_GRACE` s more, so that it records the last messages of the
+    others before they are destroyed.
 
     Uses the events executor through `spin_once` (its `spin()` is broken in rclpy 7.1.6).
     """
@@ -109,6 +118,16 @@ def spin(*nodes: Node, local: Optional['LocalDelivery'] = None) -> None:
             executor.spin_once(timeout_sec=0.0 if local is not None and local.pending else 0.1)
             if local is not None:
                 local.drain()
+        flushing = [n for n in nodes if hasattr(n, 'flushed')]
+        deadline = time.monotonic() + FLUSH_TIMEOUT
+        grace = None  # then what the others published just before is taken too
+        while flushing and rclpy.ok() and time.monotonic() < (deadline if grace is None
+                                                              else grace):
+            executor.spin_once(timeout_sec=0.0 if local is not None and local.pending else 0.01)
+            if local is not None:
+                local.drain()
+            if grace is None and all(n.flushed() for n in flushing):
+                grace = time.monotonic() + FLUSH_GRACE
     finally:
         for node in nodes:
             executor.remove_node(node)
@@ -174,12 +193,20 @@ def load_component(name: str) -> Callable[[], Node]:
 class LocalDelivery:
     """In-process delivery of `topics` between `nodes` of one process (one executor).
 
-    A publication on one of these topics is still written to DDS, so the recorder and every
-    other process see and record it as before; it is then handed straight to the subscription
-    callbacks of the nodes in this process, whose DDS subscriptions to that topic are removed
-    (they would otherwise get it twice). A publisher's `get_subscription_count` counts the local
-    subscribers too, and a removed subscription's `get_publisher_count` the local publishers, so
-    that a readiness check sees the same graph as with DDS delivery.
+    A publication on one of these topics is handed straight to the subscription callbacks of
+    the nodes in this process, whose DDS subscriptions to that topic are removed (they would
+    otherwise get it twice). It is also written to DDS for every other process, unless nothing
+    outside this process reads it: with a recorder in the process (`recorders`, nodes whose
+    raw subscriptions stay on DDS, so that they still record what other processes publish, a
+    stranger's commands included), a publication that no other process reads is handed to the
+    recorder's callback as its CDR bytes (`serialize_message`) instead of through DDS. Either
+    way the recorder records each publication once, and a process that starts reading a topic
+    (a monitor, `ros2 topic echo`) gets every publication from then on. Without a recorder in
+    the process every publication is written to DDS, for the recorder and every other process.
+
+    A publisher's `get_subscription_count` counts the local subscribers too, and a removed
+    subscription's `get_publisher_count` the local publishers, so that a readiness check sees
+    the same graph as with DDS delivery.
 
     Delivery is in publication order and after the publishing callback has returned, as DDS
     delivers: a publication queues the local callbacks, and `spin` runs them (`drain`) after
@@ -193,19 +220,29 @@ class LocalDelivery:
 
     BATCH = 64
 
-    def __init__(self, nodes: Sequence[Node], topics: Iterable[str]):
+    def __init__(self, nodes: Sequence[Node], topics: Iterable[str],
+                 recorders: Sequence[Node] = ()):
         self._queue = deque()
         self._draining = False
         self.callbacks: Dict[str, List[Callable]] = {}
+        self.dds_writes = 0  # publications written to DDS (some other process reads them)
+        self.local_records = 0  # publications handed to a recorder in this process instead
         wanted = set(topics)
         removed = []
+        records: Dict[str, List[Callable]] = {}
         for node in nodes:
             names = {node.resolve_topic_name(t): t for t in wanted}
             for sub in list(node.subscriptions):
-                if sub.topic_name in names:
-                    self.callbacks.setdefault(names[sub.topic_name], []).append(sub.callback)
-                    removed.append((names[sub.topic_name], sub))
-                    node.destroy_subscription(sub)
+                if sub.topic_name not in names:
+                    continue
+                if any(node is r for r in recorders):
+                    records.setdefault(names[sub.topic_name], []).append(
+                        node.local_callback(sub) if hasattr(node, 'local_callback')
+                        else _serialized(sub))
+                    continue
+                self.callbacks.setdefault(names[sub.topic_name], []).append(sub.callback)
+                removed.append((names[sub.topic_name], sub))
+                node.destroy_subscription(sub)
         self.publishers = 0
         local_publishers: Dict[str, int] = {}
         for node in nodes:
@@ -214,7 +251,8 @@ class LocalDelivery:
                 topic = names.get(pub.topic_name)
                 callbacks = self.callbacks.get(topic)
                 if callbacks:
-                    pub.publish = self._tee(pub.publish, callbacks)
+                    pub.publish = self._tee(pub.publish, pub.get_subscription_count, callbacks,
+                                            records.get(topic, ()))
                     pub.get_subscription_count = _plus(pub.get_subscription_count,
                                                        len(callbacks))
                     local_publishers[topic] = local_publishers.get(topic, 0) + 1
@@ -222,9 +260,17 @@ class LocalDelivery:
         for topic, sub in removed:
             sub.get_publisher_count = _plus(lambda: 0, local_publishers.get(topic, 0))
 
-    def _tee(self, dds_publish: Callable, callbacks: List[Callable]) -> Callable:
+    def _tee(self, dds_publish: Callable, dds_readers: Callable[[], int],
+             callbacks: List[Callable], records: Sequence[Callable]) -> Callable:
+        own = len(records)  # the recorders' DDS subscriptions in this process
+
         def publish(msg) -> None:
-            dds_publish(msg)  # the record and the other processes: as before
+            if not records or dds_readers() > own:
+                dds_publish(msg)  # another process reads it (the recorders get it too)
+                self.dds_writes += 1
+            else:
+                self._queue.extend((rec, msg) for rec in records)
+                self.local_records += 1
             self._queue.extend((cb, msg) for cb in callbacks)
         return publish
 
@@ -247,6 +293,13 @@ class LocalDelivery:
                 cb(m)
         finally:
             self._draining = False
+
+
+def _serialized(sub) -> Callable:
+    """A raw subscription's callback fed a message object: its CDR bytes, as DDS delivers."""
+    from rclpy.serialization import serialize_message
+    callback = sub.callback
+    return lambda msg: callback(serialize_message(msg))
 
 
 def _plus(count: Callable[[], int], extra: int) -> Callable[[], int]:

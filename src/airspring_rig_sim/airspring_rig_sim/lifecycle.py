@@ -74,8 +74,15 @@ class SimLifecycleNode(LifecycleNode):
     def one_shot(self, delay: float, callback: Callable) -> None:
         """Call `callback` once after `delay` [s] (wall clock), unless the node deactivates."""
         timer = None
+        fired = []
 
         def fire():
+            # The events executor can run a timer's callback again after the callback destroyed
+            # it (an expiry queued before: seen in a busy composed process), and an answer must
+            # go out once.
+            if fired:
+                return
+            fired.append(True)
             self._drop_timer(timer)
             callback()
         timer = self.create_timer(delay, fire)
