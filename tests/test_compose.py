@@ -205,3 +205,26 @@ def test_compose_of_a_backend_without_a_composed_process_is_refused(tmp_path):
         'airspring: error: --compose runs the nodes of the sim and hw backends in one process; '
         'the replay backend has none']
     assert not (tmp_path / 'runs').exists()
+
+
+def test_status_thinning_lets_every_change_and_one_status_per_period_through():
+    """With the recorder in the composed process, the statuses that go to DDS (for a monitor
+    in another process): each change of state or reason at once, else one per 20 ms."""
+    from types import SimpleNamespace as S
+    from airspring_integrator.composed import StatusThinning
+
+    now = [0]
+    due = StatusThinning(20, clock=lambda: now[0])  # a clock in ms, exact
+    sent = []
+    # 1 s of a 1 kHz test: RUNNING, a hold at 0.5 s, RUNNING again at 0.6 s, DONE at the end
+    for n in range(1000):
+        now[0] = n
+        state, reason = (3, 'watchdog') if 500 <= n < 600 else (1, '')
+        if n == 999:
+            state = 5
+        if due(S(state=state, reason=reason)):
+            sent.append((n, state))
+    # 50 a second while nothing changes; every change on its own step
+    assert [n for n, _ in sent][:4] == [0, 20, 40, 60]
+    assert (500, 3) in sent and (600, 1) in sent and sent[-1] == (999, 5)
+    assert len(sent) == 51

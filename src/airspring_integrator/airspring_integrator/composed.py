@@ -23,6 +23,8 @@ their device worker threads; they create their endpoints on configure and activa
 their topics go through DDS.
 """
 
+import time
+
 from airspring_core import topology
 from airspring_ros import LocalDelivery, load_component, run_nodes
 
@@ -36,12 +38,37 @@ def factories(backend: str = 'sim', record: bool = False) -> list:
         + [IntegratorNode]
 
 
+class StatusThinning:
+    """Which of the test's statuses go to DDS when the recorder is in the process: every
+    change of state or reason, and otherwise one at most every `period` [s]. The recorder
+    beside the integrator records every one; the other processes (`airspring run`'s progress
+    monitor, a lab's dashboard) get the state changes and a status every `period`."""
+
+    def __init__(self, period: float = topology.COMPOSED_STATUS_PERIOD, clock=time.monotonic):
+        self.period = period
+        self._clock = clock
+        self._last = None  # (state, reason) of the last status that went to DDS
+        self._at = -float('inf')
+
+    def __call__(self, msg) -> bool:
+        now = self._clock()
+        key = (msg.state, msg.reason)
+        if key != self._last or now - self._at >= self.period:
+            self._last, self._at = key, now
+            return True
+        return False
+
+
 def deliver_locally(nodes) -> LocalDelivery:
     """`topology.COMPOSED_LOCAL_TOPICS` in-process between all the nodes, the integrator's
-    included, and to the recorder among them."""
+    included; with the recorder among them, to it too, with the recorder's commit reports in
+    process and the status thinned on DDS (`StatusThinning`)."""
     from airspring_integrator.recorder_node import Recorder
-    return LocalDelivery(nodes, topology.COMPOSED_LOCAL_TOPICS,
-                         recorders=[n for n in nodes if isinstance(n, Recorder)])
+    recorders = [n for n in nodes if isinstance(n, Recorder)]
+    if not recorders:
+        return LocalDelivery(nodes, topology.COMPOSED_LOCAL_TOPICS)
+    return LocalDelivery(nodes, topology.COMPOSED_LOCAL_TOPICS + (topology.RECORDER_COMMITTED,),
+                         recorders=recorders, thin={topology.STATUS: StatusThinning()})
 
 
 def main(args=None):

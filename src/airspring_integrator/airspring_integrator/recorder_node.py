@@ -61,6 +61,17 @@ def _base_name(name: str, specimens) -> str:
 # Errors of a bag write: sqlite's (disk full, read-only database, I/O) and the file system's.
 WRITE_ERRORS = (sqlite3.Error, OSError)
 
+# Publications of its own process a recorder awaits back from DDS per topic (recorded already).
+MAX_ECHOES = 1024
+
+
+def echo_key(data: bytes) -> tuple:
+    """What identifies a publication among the CDR bytes of its topic: its header's stamp and
+    its length. (Every recorded airspring message starts with a std_msgs/Header; the padding
+    bytes of two serializations of one message differ, so the bytes themselves do not.)"""
+    return data[4:12], len(data)
+
+
 # Suffix of the topic under which a command that failed authentication is recorded.
 REJECTED_SUFFIX = '_rejected'
 
@@ -127,6 +138,7 @@ class Recorder(Node):
         self._committed_pub = self.create_publisher(Int64, RECORDER_COMMITTED, PARAMETERS_QOS)
         self._status_pub = self.create_publisher(TestStatus, STATUS, STATUS_QOS)
         self._subscriptions_by_topic = {}
+        self._echoes = {}  # topic -> {CDR bytes: count} of own publications DDS brings back
         for name, type_name, qos in self._topics:
             topic = self.resolve_topic_name(name)
             self._subscriptions_by_topic[topic] = self.create_subscription(
@@ -155,9 +167,20 @@ class Recorder(Node):
         # event and the parameters are committed at once.
         commit_now = name in (STATUS, topology.LIMIT_EVENT, TEST_PARAMETERS)
 
+        echoes = self._echoes.setdefault(topic, {})
+
         def callback(data: bytes, msg=None) -> None:
             """`data` the message's CDR bytes; `msg` the message itself when it was published
             in this process (a composed process), so it is not deserialized again."""
+            if msg is None and echoes:
+                key = echo_key(data)
+                if key in echoes:
+                    # DDS bringing back a publication of this process, recorded at publication
+                    if echoes[key] > 1:
+                        echoes[key] -= 1
+                    else:
+                        del echoes[key]
+                    return
             if self.failed is not None:
                 return
             where = topic
@@ -184,9 +207,22 @@ class Recorder(Node):
 
     def local_callback(self, sub):
         """The callback of subscription `sub` for a message object published in this process
-        (airspring_ros.LocalDelivery): its CDR bytes are recorded as DDS would deliver them."""
+        (airspring_ros.LocalDelivery): `record(msg, to_dds)` records its CDR bytes, as DDS
+        would deliver them, at once; with `to_dds` the publication also goes to DDS, and the
+        copy that DDS brings back to `sub` is dropped (matched by `echo_key`; at most
+        `MAX_ECHOES` are awaited per topic)."""
         callback = sub.callback
-        return lambda msg: callback(serialize_message(msg), msg)
+        echoes = self._echoes.setdefault(sub.topic_name, {})
+
+        def record(msg, to_dds: bool = False) -> None:
+            data = serialize_message(msg)
+            if to_dds:
+                key = echo_key(data)
+                echoes[key] = echoes.get(key, 0) + 1
+                if len(echoes) > MAX_ECHOES:  # copies DDS never brought back
+                    del echoes[next(iter(echoes))]
+            callback(data, msg)
+        return record
 
     def flushed(self) -> bool:
         """The test's final status is recorded, or recording has stopped: in a composed

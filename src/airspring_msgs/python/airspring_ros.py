@@ -194,84 +194,106 @@ class LocalDelivery:
     """In-process delivery of `topics` between `nodes` of one process (one executor).
 
     A publication on one of these topics is handed straight to the subscription callbacks of
-    the nodes in this process, whose DDS subscriptions to that topic are removed (they would
-    otherwise get it twice). It is also written to DDS for every other process, unless nothing
-    outside this process reads it: with a recorder in the process (`recorders`, nodes whose
-    raw subscriptions stay on DDS, so that they still record what other processes publish, a
-    stranger's commands included), a publication that no other process reads is handed to the
-    recorder's callback as its CDR bytes (`serialize_message`) instead of through DDS. Either
-    way the recorder records each publication once, and a process that starts reading a topic
-    (a monitor, `ros2 topic echo`) gets every publication from then on. Without a recorder in
-    the process every publication is written to DDS, for the recorder and every other process.
+    the nodes in this process, whose DDS subscriptions to a topic published in the process are
+    removed (they would otherwise get it twice). It is also written to DDS for every other
+    process, unless nothing outside this process reads it: with a recorder in the process
+    (`recorders`, nodes whose raw subscriptions stay on DDS, so that they still record what
+    other processes publish, a stranger's commands included), a publication on one of `topics`
+    or of `thin` is given to the recorder at once, in publication order
+    (`recorder.local_callback(subscription)(msg, to_dds)`), and goes to DDS only if another
+    process reads it (`to_dds`: the recorder then drops the copy DDS brings it back). Each
+    publication is recorded once, and a process that starts reading a topic (a monitor,
+    `ros2 topic echo`) gets every publication from then on. Without a recorder in the process
+    every publication is written to DDS, for the recorder and every other process.
+
+    `thin` maps a topic to a test of a publication, `due(msg)`: with a recorder in the process,
+    a publication that `due` declines is recorded in-process only, even if another process
+    reads the topic (the test's status for a progress monitor: on every change of state, and
+    at most every so often in between; the bag still has every one).
 
     A publisher's `get_subscription_count` counts the local subscribers too, and a removed
     subscription's `get_publisher_count` the local publishers, so that a readiness check sees
     the same graph as with DDS delivery.
 
-    Delivery is in publication order and after the publishing callback has returned, as DDS
-    delivers: a publication queues the local callbacks, and `spin` runs them (`drain`) after
-    each executor callback; what they publish is queued behind and delivered in the same
-    drain, up to `BATCH` callbacks, then the executor runs its other work (timers, services,
-    DDS messages) before the next batch. (rclpy 7.1.6's events executor supports no guard
-    condition that could wake it for this.) A local subscriber receives the published object
-    itself: it must not keep it past its callback, and a publisher must not change it after
-    publishing.
+    Delivery to the local subscribers is in publication order and after the publishing
+    callback has returned, as DDS delivers: a publication queues the local callbacks, and
+    `spin` runs them (`drain`) after each executor callback; what they publish is queued
+    behind and delivered in the same drain, up to `BATCH` callbacks, then the executor runs its
+    other work (timers, services, DDS messages) before the next batch. (rclpy 7.1.6's events
+    executor supports no guard condition that could wake it for this.) A local subscriber
+    receives the published object itself: it must not keep it past its callback, and a
+    publisher must not change it after publishing until its local callbacks have run (a
+    recorder has its bytes already).
     """
 
     BATCH = 64
 
     def __init__(self, nodes: Sequence[Node], topics: Iterable[str],
-                 recorders: Sequence[Node] = ()):
+                 recorders: Sequence[Node] = (), thin: Optional[Dict[str, Callable]] = None):
         self._queue = deque()
         self._draining = False
         self.callbacks: Dict[str, List[Callable]] = {}
         self.dds_writes = 0  # publications written to DDS (some other process reads them)
-        self.local_records = 0  # publications handed to a recorder in this process instead
+        self.local_records = 0  # publications given to a recorder in this process instead
+        thin = dict(thin or {})
         wanted = set(topics)
+        recorded = wanted | set(thin)
+
+        def local_publishers(node_list) -> Dict[str, list]:
+            out: Dict[str, list] = {}
+            for node in node_list:
+                names = {node.resolve_topic_name(t): t for t in recorded}
+                for pub in node.publishers:
+                    if pub.topic_name in names:
+                        out.setdefault(names[pub.topic_name], []).append(pub)
+            return out
+
+        published = local_publishers(nodes)
         removed = []
         records: Dict[str, List[Callable]] = {}
         for node in nodes:
-            names = {node.resolve_topic_name(t): t for t in wanted}
+            names = {node.resolve_topic_name(t): t for t in recorded}
             for sub in list(node.subscriptions):
-                if sub.topic_name not in names:
+                topic = names.get(sub.topic_name)
+                if topic is None or topic not in published:
                     continue
                 if any(node is r for r in recorders):
-                    records.setdefault(names[sub.topic_name], []).append(
-                        node.local_callback(sub) if hasattr(node, 'local_callback')
-                        else _serialized(sub))
-                    continue
-                self.callbacks.setdefault(names[sub.topic_name], []).append(sub.callback)
-                removed.append((names[sub.topic_name], sub))
-                node.destroy_subscription(sub)
+                    records.setdefault(topic, []).append(node.local_callback(sub))
+                elif topic in wanted:
+                    self.callbacks.setdefault(topic, []).append(sub.callback)
+                    removed.append((topic, sub))
+                    node.destroy_subscription(sub)
         self.publishers = 0
-        local_publishers: Dict[str, int] = {}
-        for node in nodes:
-            names = {node.resolve_topic_name(t): t for t in wanted}
-            for pub in node.publishers:
-                topic = names.get(pub.topic_name)
-                callbacks = self.callbacks.get(topic)
+        for topic, pubs in published.items():
+            callbacks = self.callbacks.get(topic, [])
+            if not callbacks and not records.get(topic):
+                continue
+            for pub in pubs:
+                pub.publish = self._tee(pub.publish, pub.get_subscription_count, callbacks,
+                                        records.get(topic, ()), thin.get(topic))
                 if callbacks:
-                    pub.publish = self._tee(pub.publish, pub.get_subscription_count, callbacks,
-                                            records.get(topic, ()))
                     pub.get_subscription_count = _plus(pub.get_subscription_count,
                                                        len(callbacks))
-                    local_publishers[topic] = local_publishers.get(topic, 0) + 1
-                    self.publishers += 1
+                self.publishers += 1
         for topic, sub in removed:
-            sub.get_publisher_count = _plus(lambda: 0, local_publishers.get(topic, 0))
+            sub.get_publisher_count = _plus(lambda: 0, len(published[topic]))
 
     def _tee(self, dds_publish: Callable, dds_readers: Callable[[], int],
-             callbacks: List[Callable], records: Sequence[Callable]) -> Callable:
+             callbacks: List[Callable], records: Sequence[Callable],
+             due: Optional[Callable]) -> Callable:
         own = len(records)  # the recorders' DDS subscriptions in this process
 
         def publish(msg) -> None:
-            if not records or dds_readers() > own:
-                dds_publish(msg)  # another process reads it (the recorders get it too)
+            to_dds = not records or (dds_readers() > own and (due is None or due(msg)))
+            for record in records:  # recorded now, in publication order
+                record(msg, to_dds)
+            if to_dds:
+                dds_publish(msg)  # another process reads it
                 self.dds_writes += 1
             else:
-                self._queue.extend((rec, msg) for rec in records)
                 self.local_records += 1
-            self._queue.extend((cb, msg) for cb in callbacks)
+            if callbacks:
+                self._queue.extend((cb, msg) for cb in callbacks)
         return publish
 
     @property
@@ -293,13 +315,6 @@ class LocalDelivery:
                 cb(m)
         finally:
             self._draining = False
-
-
-def _serialized(sub) -> Callable:
-    """A raw subscription's callback fed a message object: its CDR bytes, as DDS delivers."""
-    from rclpy.serialization import serialize_message
-    callback = sub.callback
-    return lambda msg: callback(serialize_message(msg))
 
 
 def _plus(count: Callable[[], int], extra: int) -> Callable[[], int]:
