@@ -14,6 +14,7 @@ dependency the wrong way): callers pass the spec in.
 import functools
 import importlib
 import sys
+import time
 from collections import deque
 from typing import Callable, Dict, Iterable, List, Optional, Sequence
 
@@ -26,6 +27,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 # Process exit codes (the same numbers as airspring_core.topology.EXIT_*).
 EXIT_OK = 0
 EXIT_BAD_PARAMETER = 2
+
+# How long `spin` goes on for a recorder in the process once another node has finished [s].
+FLUSH_TIMEOUT = 2.0
+# ... and once it has what it waited for, how long it goes on for what came just before [s].
+FLUSH_GRACE = 0.05
 
 _HISTORY = {'keep_all': HistoryPolicy.KEEP_ALL, 'keep_last': HistoryPolicy.KEEP_LAST}
 _RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
@@ -92,7 +98,10 @@ class NodeExit(Exception):
 def spin(*nodes: Node, local: Optional['LocalDelivery'] = None) -> None:
     """Spin one node, or several on one executor (a component container), until shutdown or
     until one of them sets its `finished` attribute; with `local` (LocalDelivery), its
-    in-process deliveries after each executor callback.
+    in-process deliveries after each executor callback. A node with a `flushed()` method (the
+    recorder of a composed process) is then spun for until it returns True, at most
+    `FLUSH_TIMEOUT` s, then `FLUSH_GRACE` s more, so that it records the last messages of the
+    others before they are destroyed.
 
     Uses the events executor through `spin_once` (its `spin()` is broken in rclpy 7.1.6).
     """
@@ -109,6 +118,16 @@ def spin(*nodes: Node, local: Optional['LocalDelivery'] = None) -> None:
             executor.spin_once(timeout_sec=0.0 if local is not None and local.pending else 0.1)
             if local is not None:
                 local.drain()
+        flushing = [n for n in nodes if hasattr(n, 'flushed')]
+        deadline = time.monotonic() + FLUSH_TIMEOUT
+        grace = None  # then what the others published just before is taken too
+        while flushing and rclpy.ok() and time.monotonic() < (deadline if grace is None
+                                                              else grace):
+            executor.spin_once(timeout_sec=0.0 if local is not None and local.pending else 0.01)
+            if local is not None:
+                local.drain()
+            if grace is None and all(n.flushed() for n in flushing):
+                grace = time.monotonic() + FLUSH_GRACE
     finally:
         for node in nodes:
             executor.remove_node(node)
@@ -174,58 +193,107 @@ def load_component(name: str) -> Callable[[], Node]:
 class LocalDelivery:
     """In-process delivery of `topics` between `nodes` of one process (one executor).
 
-    A publication on one of these topics is still written to DDS, so the recorder and every
-    other process see and record it as before; it is then handed straight to the subscription
-    callbacks of the nodes in this process, whose DDS subscriptions to that topic are removed
-    (they would otherwise get it twice). A publisher's `get_subscription_count` counts the local
-    subscribers too, and a removed subscription's `get_publisher_count` the local publishers, so
-    that a readiness check sees the same graph as with DDS delivery.
+    A publication on one of these topics is handed straight to the subscription callbacks of
+    the nodes in this process, whose DDS subscriptions to a topic published in the process are
+    removed (they would otherwise get it twice). It is also written to DDS for every other
+    process, unless nothing outside this process reads it: with a recorder in the process
+    (`recorders`, nodes whose raw subscriptions stay on DDS, so that they still record what
+    other processes publish, a stranger's commands included), a publication on one of `topics`
+    or of `thin` is given to the recorder at once, in publication order
+    (`recorder.local_callback(subscription)(msg, to_dds)`), and goes to DDS only if another
+    process reads it (`to_dds`: the recorder then drops the copy DDS brings it back). Each
+    publication is recorded once, and a process that starts reading a topic (a monitor,
+    `ros2 topic echo`) gets every publication from then on. Without a recorder in the process
+    every publication is written to DDS, for the recorder and every other process.
 
-    Delivery is in publication order and after the publishing callback has returned, as DDS
-    delivers: a publication queues the local callbacks, and `spin` runs them (`drain`) after
-    each executor callback; what they publish is queued behind and delivered in the same
-    drain, up to `BATCH` callbacks, then the executor runs its other work (timers, services,
-    DDS messages) before the next batch. (rclpy 7.1.6's events executor supports no guard
-    condition that could wake it for this.) A local subscriber receives the published object
-    itself: it must not keep it past its callback, and a publisher must not change it after
-    publishing.
+    `thin` maps a topic to a test of a publication, `due(msg)`: with a recorder in the process,
+    a publication that `due` declines is recorded in-process only, even if another process
+    reads the topic (the test's status for a progress monitor: on every change of state, and
+    at most every so often in between; the bag still has every one).
+
+    A publisher's `get_subscription_count` counts the local subscribers too, and a removed
+    subscription's `get_publisher_count` the local publishers, so that a readiness check sees
+    the same graph as with DDS delivery.
+
+    Delivery to the local subscribers is in publication order and after the publishing
+    callback has returned, as DDS delivers: a publication queues the local callbacks, and
+    `spin` runs them (`drain`) after each executor callback; what they publish is queued
+    behind and delivered in the same drain, up to `BATCH` callbacks, then the executor runs its
+    other work (timers, services, DDS messages) before the next batch. (rclpy 7.1.6's events
+    executor supports no guard condition that could wake it for this.) A local subscriber
+    receives the published object itself: it must not keep it past its callback, and a
+    publisher must not change it after publishing until its local callbacks have run (a
+    recorder has its bytes already).
     """
 
     BATCH = 64
 
-    def __init__(self, nodes: Sequence[Node], topics: Iterable[str]):
+    def __init__(self, nodes: Sequence[Node], topics: Iterable[str],
+                 recorders: Sequence[Node] = (), thin: Optional[Dict[str, Callable]] = None):
         self._queue = deque()
         self._draining = False
         self.callbacks: Dict[str, List[Callable]] = {}
+        self.dds_writes = 0  # publications written to DDS (some other process reads them)
+        self.local_records = 0  # publications given to a recorder in this process instead
+        thin = dict(thin or {})
         wanted = set(topics)
+        recorded = wanted | set(thin)
+
+        def local_publishers(node_list) -> Dict[str, list]:
+            out: Dict[str, list] = {}
+            for node in node_list:
+                names = {node.resolve_topic_name(t): t for t in recorded}
+                for pub in node.publishers:
+                    if pub.topic_name in names:
+                        out.setdefault(names[pub.topic_name], []).append(pub)
+            return out
+
+        published = local_publishers(nodes)
         removed = []
+        records: Dict[str, List[Callable]] = {}
         for node in nodes:
-            names = {node.resolve_topic_name(t): t for t in wanted}
+            names = {node.resolve_topic_name(t): t for t in recorded}
             for sub in list(node.subscriptions):
-                if sub.topic_name in names:
-                    self.callbacks.setdefault(names[sub.topic_name], []).append(sub.callback)
-                    removed.append((names[sub.topic_name], sub))
+                topic = names.get(sub.topic_name)
+                if topic is None or topic not in published:
+                    continue
+                if any(node is r for r in recorders):
+                    records.setdefault(topic, []).append(node.local_callback(sub))
+                elif topic in wanted:
+                    self.callbacks.setdefault(topic, []).append(sub.callback)
+                    removed.append((topic, sub))
                     node.destroy_subscription(sub)
         self.publishers = 0
-        local_publishers: Dict[str, int] = {}
-        for node in nodes:
-            names = {node.resolve_topic_name(t): t for t in wanted}
-            for pub in node.publishers:
-                topic = names.get(pub.topic_name)
-                callbacks = self.callbacks.get(topic)
+        for topic, pubs in published.items():
+            callbacks = self.callbacks.get(topic, [])
+            if not callbacks and not records.get(topic):
+                continue
+            for pub in pubs:
+                pub.publish = self._tee(pub.publish, pub.get_subscription_count, callbacks,
+                                        records.get(topic, ()), thin.get(topic))
                 if callbacks:
-                    pub.publish = self._tee(pub.publish, callbacks)
                     pub.get_subscription_count = _plus(pub.get_subscription_count,
                                                        len(callbacks))
-                    local_publishers[topic] = local_publishers.get(topic, 0) + 1
-                    self.publishers += 1
+                self.publishers += 1
         for topic, sub in removed:
-            sub.get_publisher_count = _plus(lambda: 0, local_publishers.get(topic, 0))
+            sub.get_publisher_count = _plus(lambda: 0, len(published[topic]))
 
-    def _tee(self, dds_publish: Callable, callbacks: List[Callable]) -> Callable:
+    def _tee(self, dds_publish: Callable, dds_readers: Callable[[], int],
+             callbacks: List[Callable], records: Sequence[Callable],
+             due: Optional[Callable]) -> Callable:
+        own = len(records)  # the recorders' DDS subscriptions in this process
+
         def publish(msg) -> None:
-            dds_publish(msg)  # the record and the other processes: as before
-            self._queue.extend((cb, msg) for cb in callbacks)
+            to_dds = not records or (dds_readers() > own and (due is None or due(msg)))
+            for record in records:  # recorded now, in publication order
+                record(msg, to_dds)
+            if to_dds:
+                dds_publish(msg)  # another process reads it
+                self.dds_writes += 1
+            else:
+                self.local_records += 1
+            if callbacks:
+                self._queue.extend((cb, msg) for cb in callbacks)
         return publish
 
     @property
