@@ -9,8 +9,10 @@ process), on the linear-spring case paper-malmedahl with damping raised to ~crit
 the run summary's `steps_per_second` (committed steps over the recorder's receive times of the
 displacement commands).
 
-Composed: the same run with `compose=True`, i.e. `airspring run --compose` (the recorder, and
-one process holding the integrator, rig, bellows and pressure_controller on one executor); the
+Composed: the same run with `compose=True`, i.e. `airspring run --compose`: one process
+(`integrator_sim_recorded`) holding the recorder, the integrator, rig, bellows and
+pressure_controller on one executor, every message recorded in-process and on DDS only for
+other processes' readers (here the status, for the monitor, on every change and at 50 Hz); the
 same figure.
 
 Baseline: five bare rclpy processes (this file, `--role ...`) in the same roles, with the same

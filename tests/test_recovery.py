@@ -119,6 +119,34 @@ def test_resume_refuses_case_or_a_bag_that_is_not_there(tmp_path):
     assert out.returncode == 2 and out.stderr.count('\n') == 1 and 'nope' in out.stderr
 
 
+def test_a_stopped_recorder_holds_the_test_two_steps_past_its_last_committed_step(tmp_path):
+    # README: the integrator sends step n + 2 only once step n is committed, so the record
+    # never lags the rig by more than two steps. The recorder is stopped (SIGSTOP) for 1 s
+    # mid-run, then continued: what was commanded meanwhile is in the bag afterwards (the
+    # recorder takes it from DDS), by its send stamp.
+    run = subprocess.Popen([AIRSPRING, 'run', '--case', CASE, '--set', 'delay=0.005',
+                            '--set', 'duration=1.0', '--bag', 'bag', '--json'], cwd=tmp_path,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for_progress(run, 30)
+    recorder = [p for p in children(run.pid)
+                if '/lib/airspring_integrator/recorder ' in cmdline(p)]
+    assert len(recorder) == 1
+    os.kill(recorder[0], signal.SIGSTOP)
+    stopped = time.time_ns()
+    time.sleep(1.0)
+    resumed = time.time_ns()
+    os.kill(recorder[0], signal.SIGCONT)
+    stdout, stderr = run.communicate(timeout=120)
+    assert run.returncode == 0, stderr
+    assert json.loads(stdout)['final_state'] == 'DONE'
+    record = read_bag(tmp_path / 'bag')
+    committed = max(int(m.step) for t, m in record.topic('status') if t < stopped)
+    sent = [int(m.step) for _, m in record.topic('/displacement_command')
+            if m.header.stamp.sec * 10**9 + m.header.stamp.nanosec < resumed]
+    assert committed + 1 <= max(sent) <= committed + 2, (committed, max(sent))
+    assert committed < 990  # it was stopped mid-run, with steps to go
+
+
 def test_killed_recorder_is_reported_as_an_incomplete_record(tmp_path):
     run = subprocess.Popen([AIRSPRING, 'run', '--case', CASE, '--set', 'delay=0.01',
                             '--bag', 'bag', '--json'], cwd=tmp_path, stdout=subprocess.PIPE,
