@@ -135,8 +135,8 @@ class Signer:
 
     def tag(self, type_name: str, msg) -> bytes:
         """HMAC-SHA256 of `msg`'s canonical bytes under this test's id (32 bytes)."""
-        return hmac.new(self._secret, canonical_bytes(type_name, self.test_id, msg),
-                        hashlib.sha256).digest()
+        # (hmac.digest: the one-shot form, the same tag as hmac.new(...).digest(), in C)
+        return hmac.digest(self._secret, canonical_bytes(type_name, self.test_id, msg), 'sha256')
 
     def sign(self, type_name: str, msg):
         """Set `msg.test_id` and `msg.tag`; returns msg."""
