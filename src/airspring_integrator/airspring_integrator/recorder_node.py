@@ -85,8 +85,9 @@ def message_class(type_name: str):
 class Recorder(Node):
     """Records RECORDED_TOPICS into the bag given by parameter `bag`."""
 
-    def __init__(self):
-        super().__init__('recorder')
+    def __init__(self, **node_args):
+        """`node_args`: rclpy Node keyword arguments (e.g. context)."""
+        super().__init__('recorder', **node_args)
         self.declare_parameter('bag', '', ParameterDescriptor(
             description='output bag directory; must not exist', read_only=True))
         self.declare_parameter('storage', 'sqlite3', ParameterDescriptor(
@@ -138,7 +139,7 @@ class Recorder(Node):
         self._committed_pub = self.create_publisher(Int64, RECORDER_COMMITTED, PARAMETERS_QOS)
         self._status_pub = self.create_publisher(TestStatus, STATUS, STATUS_QOS)
         self._subscriptions_by_topic = {}
-        self._echoes = {}  # topic -> {CDR bytes: count} of own publications DDS brings back
+        self._echoes = {}  # topic -> {echo_key: count} of own publications DDS brings back
         for name, type_name, qos in self._topics:
             topic = self.resolve_topic_name(name)
             self._subscriptions_by_topic[topic] = self.create_subscription(

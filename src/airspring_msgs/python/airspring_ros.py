@@ -239,30 +239,29 @@ class LocalDelivery:
         wanted = set(topics)
         recorded = wanted | set(thin)
 
-        def local_publishers(node_list) -> Dict[str, list]:
-            out: Dict[str, list] = {}
-            for node in node_list:
-                names = {node.resolve_topic_name(t): t for t in recorded}
-                for pub in node.publishers:
-                    if pub.topic_name in names:
-                        out.setdefault(names[pub.topic_name], []).append(pub)
-            return out
-
-        published = local_publishers(nodes)
+        published: Dict[str, list] = {}  # topic -> its publishers in this process
+        for node in nodes:
+            names = {node.resolve_topic_name(t): t for t in recorded}
+            for pub in node.publishers:
+                if pub.topic_name in names:
+                    published.setdefault(names[pub.topic_name], []).append(pub)
         removed = []
         records: Dict[str, List[Callable]] = {}
+        kept: Dict[str, int] = {}  # topic -> DDS subscriptions of this process that stay
         for node in nodes:
             names = {node.resolve_topic_name(t): t for t in recorded}
             for sub in list(node.subscriptions):
                 topic = names.get(sub.topic_name)
                 if topic is None or topic not in published:
                     continue
-                if any(node is r for r in recorders):
-                    records.setdefault(topic, []).append(node.local_callback(sub))
-                elif topic in wanted:
+                if topic in wanted and not any(node is r for r in recorders):
                     self.callbacks.setdefault(topic, []).append(sub.callback)
                     removed.append((topic, sub))
                     node.destroy_subscription(sub)
+                    continue
+                kept[topic] = kept.get(topic, 0) + 1  # (e.g. the integrator's status watch)
+                if any(node is r for r in recorders):
+                    records.setdefault(topic, []).append(node.local_callback(sub))
         self.publishers = 0
         for topic, pubs in published.items():
             callbacks = self.callbacks.get(topic, [])
@@ -270,7 +269,8 @@ class LocalDelivery:
                 continue
             for pub in pubs:
                 pub.publish = self._tee(pub.publish, pub.get_subscription_count, callbacks,
-                                        records.get(topic, ()), thin.get(topic))
+                                        records.get(topic, ()), kept.get(topic, 0),
+                                        thin.get(topic))
                 if callbacks:
                     pub.get_subscription_count = _plus(pub.get_subscription_count,
                                                        len(callbacks))
@@ -279,9 +279,10 @@ class LocalDelivery:
             sub.get_publisher_count = _plus(lambda: 0, len(published[topic]))
 
     def _tee(self, dds_publish: Callable, dds_readers: Callable[[], int],
-             callbacks: List[Callable], records: Sequence[Callable],
+             callbacks: List[Callable], records: Sequence[Callable], own: int,
              due: Optional[Callable]) -> Callable:
-        own = len(records)  # the recorders' DDS subscriptions in this process
+        """`own`: the DDS subscriptions of this process to the topic (a recorder's, a status
+        watch): more readers than those are another process's."""
 
         def publish(msg) -> None:
             to_dds = not records or (dds_readers() > own and (due is None or due(msg)))

@@ -1,0 +1,76 @@
+"""airspring_ros.LocalDelivery with a recorder in the process (the recorded composed process):
+a publication that no other process reads is recorded in-process and never written to DDS;
+once another participant reads the topic, it goes to DDS, and the recorder drops the copy DDS
+brings back. Real rclpy nodes, a real Recorder writing a real bag; the outside reader is a
+second rclpy context (a participant of its own, as another process would be)."""
+
+import time
+
+import rclpy
+from airspring_msgs.msg import DisplacementCommand
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+
+import airspring_ros
+from airspring_core import topology
+from airspring_integrator.bag import read_bag
+from airspring_integrator.recorder_node import Recorder
+from rostest import ros_node, spin_until
+
+QOS = airspring_ros.qos(topology.STEP_QOS)
+
+
+def test_local_publications_are_recorded_once_and_reach_dds_only_for_an_outside_reader(tmp_path):
+    context = rclpy.Context()
+    rclpy.init(context=context, args=['--ros-args', '-p', f'bag:={tmp_path / "bag"}'])
+    try:
+        recorder = Recorder(context=context)
+        integrator = Node('integrator', context=context)
+        rig = Node('rig', context=context)
+        pub = integrator.create_publisher(DisplacementCommand, topology.DISPLACEMENT_COMMAND, QOS)
+        held = []
+        rig.create_subscription(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
+                                lambda m: held.append(int(m.step)), QOS)
+        local = airspring_ros.LocalDelivery([recorder, integrator, rig],
+                                            (topology.DISPLACEMENT_COMMAND,),
+                                            recorders=[recorder])
+        executor = EventsExecutor(context=context)
+        for n in (recorder, integrator, rig):
+            executor.add_node(n)
+
+        def spin(seconds):
+            deadline = time.monotonic() + seconds
+            while time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.01)
+                local.drain()
+
+        def send(steps):
+            for n in steps:
+                msg = DisplacementCommand(step=n, stroke=n * 1e-3)
+                msg.header.stamp.sec, msg.header.stamp.nanosec = 1, n  # a stamp per message
+                pub.publish(msg)
+                local.drain()
+
+        spin(0.5)
+        send(range(20))  # nobody outside reads the commands
+        assert (local.dds_writes, local.local_records) == (0, 20)
+        with ros_node('outside') as (node, outside):
+            heard = []
+            node.create_subscription(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
+                                     lambda m: heard.append(int(m.step)), QOS)
+            deadline = time.monotonic() + 20
+            while pub.get_subscription_count() < 3 and time.monotonic() < deadline:
+                spin(0.05)  # recorder + rig (in-process) + the outside reader
+                outside.spin_once(timeout_sec=0.0)
+            send(range(20, 40))
+            assert (local.dds_writes, local.local_records) == (20, 20)
+            assert spin_until(outside, lambda: len(heard) == 20, 20.0)
+            spin(0.5)  # the recorder takes DDS's copies back, and drops them
+        assert heard == list(range(20, 40))
+        assert held == list(range(40))  # the in-process rig got every command, in order
+        recorder.destroy_node()
+        steps = [int(m.step) for _, m in read_bag(tmp_path / 'bag').topic('/displacement_command')]
+        assert steps == list(range(40))  # each command once, in publication order
+        executor.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)
