@@ -22,7 +22,7 @@ from airspring_core.states import TestState
 from airspring_integrator import config, run as runmod
 from airspring_integrator.bag import bag_series, read_bag
 from test_failures import AIRSPRING, alive, descendants
-from test_stranger import HELPER
+from test_stranger import HELPER, finish_stranger, start_stranger
 
 LISTENER = HELPER.parent / 'listener.py'
 
@@ -104,20 +104,16 @@ def test_a_strangers_commands_reach_nothing_in_the_composed_process(tmp_path):
     strokes only."""
     # The stranger waits for 2 readers of its commands (the recorder and its own sniffer) and 1
     # of its set-points (the recorder): the composed nodes are none of them.
-    stranger = subprocess.Popen([sys.executable, str(HELPER), '50', '2', '1'],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                env=dict(os.environ))
+    stranger = start_stranger('50', '2', '1')
     try:
-        # 10 ms per reaction: long enough for the stranger to join mid-run.
-        summary = _run(tmp_path, 'bag', True, {'delay': 0.01, 'duration': 0.2},
+        # 20 ms per reaction: long enough for the stranger to join mid-run.
+        summary = _run(tmp_path, 'bag', True, {'delay': 0.02, 'duration': 0.2},
                        env={'ROS_DOMAIN_ID': os.environ['ROS_DOMAIN_ID']})
-        out, err = stranger.communicate(timeout=60)
+        sent = finish_stranger(stranger)
     finally:
         if stranger.poll() is None:
             stranger.kill()
             stranger.wait()
-    assert stranger.returncode == 0, err
-    sent = json.loads(out)
     assert summary['exit_code'] == 0 and summary['final_state'] == 'DONE', summary['reason']
     assert summary['rejected_messages'] == 0 and summary['rejected_recorded'] == 3
     record = read_bag(tmp_path / 'bag')

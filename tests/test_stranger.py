@@ -8,6 +8,7 @@ nodes that refused them, and the report uses only the integrator's commands.
 import json
 import os
 import pathlib
+import select
 import subprocess
 import sys
 
@@ -24,28 +25,53 @@ STEPS = 200
 HELPER = pathlib.Path(__file__).parent / 'helpers' / 'stranger.py'
 
 
+def start_stranger(*args):
+    """The stranger in a process of its own, its node and endpoints up (its 'ready' line read)
+    before the caller starts the run it is to strike: its start-up is then no race with the run."""
+    stranger = subprocess.Popen([sys.executable, str(HELPER), *args], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    readable, _, _ = select.select([stranger.stdout], [], [], 60.0)
+    ready = stranger.stdout.readline() if readable else ''
+    if json.loads(ready or 'null') != {'ready': True}:
+        stranger.kill()
+        out, err = stranger.communicate()
+        pytest.fail(f'the stranger did not come up: {ready!r} {out!r} {err[-2000:]!r}')
+    return stranger
+
+
+def finish_stranger(stranger):
+    """What the stranger sent (its JSON line), once the run is over; a failure names what it saw
+    if it could not strike."""
+    try:
+        out, err = stranger.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        stranger.kill()
+        out, err = stranger.communicate()
+        pytest.fail(f'the stranger did not finish within 60 s of the run: {out!r} {err[-2000:]!r}')
+    assert stranger.returncode == 0, (out, err[-2000:])
+    return json.loads(out)
+
+
 @pytest.fixture(scope='module')
 def stranger_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp('stranger')
     sim = json.loads(airspring('simulate', '--case', CASE, '--json', cwd=tmp).stdout)
-    # 10 ms per reaction: the test lasts a few seconds, long enough to be joined mid-run.
-    params = config.test_parameters(CASE, extra={'delay': 0.01})
-    stranger = subprocess.Popen([sys.executable, str(HELPER), '50'], stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    # 20 ms per reaction: the test lasts several seconds, long enough to be joined mid-run.
+    params = config.test_parameters(CASE, extra={'delay': 0.02})
+    stranger = start_stranger('50')
     cwd = os.getcwd()
     os.chdir(tmp)
     try:
         # The run on this session's domain, where the stranger is.
         summary = runmod.run(params, bag=str(tmp / 'bag'), quiet=True,
                              extra_env={'ROS_DOMAIN_ID': os.environ['ROS_DOMAIN_ID']})
-        out, err = stranger.communicate(timeout=60)
+        sent = finish_stranger(stranger)
     finally:
         os.chdir(cwd)
         if stranger.poll() is None:
             stranger.kill()
             stranger.wait()
-    assert stranger.returncode == 0, err
-    return summary, json.loads(out), sim, tmp / 'bag'
+    return summary, sent, sim, tmp / 'bag'
 
 
 def test_the_stroke_never_leaves_the_integrators_path(stranger_run):

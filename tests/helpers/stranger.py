@@ -13,6 +13,11 @@ publishes, once each:
   3. a PressureSetpoint for a future step at 1.5 MPa gauge, without a tag.
 It waits until every reader has acknowledged them and prints one JSON line of what it sent. The
 ROS domain comes from the environment (ROS_DOMAIN_ID).
+
+Its first line, once its node and endpoints exist, is {"ready": true}: the test starts its run only
+then, so the stranger's start-up is not a race with the run. If the test ends (DONE or ABORTED)
+before the stranger could strike, or 120 s pass, it prints one JSON line naming what it saw and
+what was missing, and exits 1.
 """
 
 import json
@@ -47,8 +52,9 @@ def main():
     cmd_pub = node.create_publisher(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
                                     qos(topology.STEP_QOS))
     sp_pub = node.create_publisher(PressureSetpoint, topology.PRESSURE_SETPOINT, qos(topology.STEP_QOS))
+    print(json.dumps({'ready': True}), flush=True)
     deadline = time.monotonic() + 120.0
-    while time.monotonic() < deadline:
+    while True:
         rclpy.spin_once(node, timeout_sec=0.01)
         s = seen['status']
         # rig + recorder (+ the stranger's own sniffer) on the commands, controller + recorder.
@@ -56,9 +62,17 @@ def main():
                 and seen['test_id'] and cmd_pub.get_subscription_count() >= cmd_readers
                 and sp_pub.get_subscription_count() >= sp_readers):
             break
-    else:
-        print(json.dumps({'error': 'the test never reached the step'}))
-        return 1
+        ended = s is not None and s.state in (TestStatus.STATE_DONE, TestStatus.STATE_ABORTED)
+        if ended or time.monotonic() > deadline:
+            print(json.dumps({
+                'error': 'the test ended before the stranger could strike' if ended
+                else 'no strike within 120 s',
+                'status': None if s is None else {'state': int(s.state), 'step': int(s.step)},
+                'test_id_seen': bool(seen['test_id']),
+                'command_readers': cmd_pub.get_subscription_count(), 'wanted': cmd_readers,
+                'setpoint_readers': sp_pub.get_subscription_count(), 'wanted_sp': sp_readers,
+                'after_step': after}), flush=True)
+            return 1
     step = int(seen['status'].step)
     sent = [
         ('displacement_command', DisplacementCommand(step=step + 300, time=0.3, stroke=0.09)),
