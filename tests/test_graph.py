@@ -115,6 +115,21 @@ def test_bag_holds_every_step_once_in_order(sim_run):
     assert params['case'] == CASE and params['mass'] == 50.0 and 'software_version' in params
 
 
+def test_the_integrator_ends_once_the_recorder_has_committed_its_final_statuses(sim_run):
+    """The integrator publishes DONE twice (after the last step, and as it finishes) and ends
+    when recorder/final counts both in the bag: not on the FINAL_WAIT fallback, which logs a
+    warning (waiting for DDS acknowledgements instead cost about 3 s per test: Fast DDS's
+    reliable readers acknowledge with its periodic heartbeat)."""
+    cwd, run, _ = sim_run
+    record = read_bag(cwd / run['bag'])
+    done = [int(m.step) for _, m in record.topic(topology.STATUS)
+            if m.state == TestStatus.STATE_DONE]
+    assert done == [STEPS, STEPS]
+    log = (cwd / run['run_dir'] / 'logs' / 'integrator.log').read_text()
+    assert 'final statuses within' not in log
+    assert f'test DONE: {STEPS} steps done' in log
+
+
 def test_report_from_the_bag_equals_the_committed_states_and_simulate(sim_run):
     """The report is rebuilt from the bag alone: its series must be the integrator's committed
     states (the status messages the bag holds, one per step) and its figures those of the

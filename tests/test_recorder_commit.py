@@ -74,3 +74,37 @@ def test_the_specimen_pressure_topics_wait_for_the_status_of_their_step(tmp_path
         proc.stop()
         log.close()
     assert after == {'/' + name: 2 for name in dict(STEP_TOPICS)} | {'/status': 3}
+
+
+def test_the_recorder_counts_the_final_statuses_it_has_committed(tmp_path):
+    """recorder/final carries how many DONE or ABORTED statuses are committed to the bag: the
+    integrator ends on it once every final status it published is there (a RUNNING status
+    is not counted; each final one is, as it is committed)."""
+    bag = tmp_path / 'bag'
+    log = open(tmp_path / 'recorder.log', 'w')
+    proc = NodeProcess('airspring_integrator', 'recorder', ros_args=['-p', f'bag:={bag}'],
+                       log=log)
+    try:
+        with ros_node('status_source') as (node, executor):
+            status = node.create_publisher(TestStatus, topology.STATUS,
+                                           qos(topology.STATUS_QOS))
+            finals, acks = [], []
+            node.create_subscription(Int64, topology.RECORDER_FINAL,
+                                     lambda m: finals.append(m.data),
+                                     qos(topology.PARAMETERS_QOS))
+            node.create_subscription(Int64, topology.RECORDER_COMMITTED,
+                                     lambda m: acks.append(m.data),
+                                     qos(topology.PARAMETERS_QOS))
+            assert spin_until(executor, lambda: status.get_subscription_count() == 1, 60.0)
+            status.publish(TestStatus(state=TestStatus.STATE_RUNNING, step=7))
+            assert spin_until(executor, lambda: 7 in acks, 30.0)
+            assert finals == []  # a RUNNING status is not final
+            status.publish(TestStatus(state=TestStatus.STATE_DONE, step=8))
+            assert spin_until(executor, lambda: finals == [1], 30.0)
+            assert committed(bag) == {'/status': 2}  # announced once committed
+            status.publish(TestStatus(state=TestStatus.STATE_DONE, step=8))
+            assert spin_until(executor, lambda: finals == [1, 2], 30.0)
+            assert committed(bag) == {'/status': 3}
+    finally:
+        proc.stop()
+        log.close()

@@ -24,6 +24,11 @@ RECORDER_MATCHED = 'recorder/matched'
 # recorded): the integrator sends step n + 2 only once step n is committed, so a recorder that
 # cannot write holds the test within one step.
 RECORDER_COMMITTED = 'recorder/committed'
+# How many final statuses (DONE or ABORTED) the recorder has committed to the bag
+# (std_msgs/Int64, not recorded): the integrator ends once every final status it published is in
+# the bag. (Waiting for DDS acknowledgements instead costs about 3 s at the end of every test:
+# Fast DDS's reliable readers acknowledge with its periodic heartbeat.)
+RECORDER_FINAL = 'recorder/final'
 # Inside the simulated rig: the actuator's held stroke to the specimen, the specimen's force back.
 SPECIMEN_STROKE = 'specimen/stroke'
 SPECIMEN_FORCE = 'specimen/force'
@@ -139,7 +144,8 @@ class NodeSpec:
 NODES: Dict[str, NodeSpec] = {
     'integrator': NodeSpec(
         publishes=(DISPLACEMENT_COMMAND, PRESSURE_SETPOINT, STATUS, LIMIT_EVENT, TEST_PARAMETERS),
-        subscribes=(REACTION, PRESSURE, RECORDER_MATCHED, RECORDER_COMMITTED, STATUS)),
+        subscribes=(REACTION, PRESSURE, RECORDER_MATCHED, RECORDER_COMMITTED, RECORDER_FINAL,
+                    STATUS)),
     # The simulated rig holds the stroke and passes it to the specimen; the hardware rig reads
     # the load cell itself (it publishes no specimen topics).
     'rig': NodeSpec(publishes=(REACTION, SPECIMEN_STROKE),
@@ -149,7 +155,7 @@ NODES: Dict[str, NodeSpec] = {
     # The hardware controller has no specimen topics (it drives a real regulator).
     'pressure_controller': NodeSpec(publishes=(PRESSURE, SPECIMEN_PRESSURE_SETPOINT),
                                     subscribes=(PRESSURE_SETPOINT, SPECIMEN_PRESSURE)),
-    'recorder': NodeSpec(publishes=(RECORDER_MATCHED, RECORDER_COMMITTED),
+    'recorder': NodeSpec(publishes=(RECORDER_MATCHED, RECORDER_COMMITTED, RECORDER_FINAL),
                          subscribes=tuple(name for name, _, _ in RECORDED_TOPICS)),
 }
 

@@ -32,6 +32,8 @@ from airspring_core import topology
 from airspring_ros import declare, qos, run_node
 
 SOFTWARE_VERSION = '0.1.0'
+# [s] the longest the node waits at the end for its final status to be recorded (acknowledged)
+FINAL_WAIT = 2.0
 
 
 class IntegratorNode(Node):
@@ -63,6 +65,11 @@ class IntegratorNode(Node):
         # Recorder gate: step n + 2 is sent only once the recorder has committed step n.
         self._committed = None if 'recorder' in self._wait_for else float('inf')
         self._gated = None  # (command, since) held back until the recorder catches up
+        # The end: every final status published (DONE or ABORTED) is in the bag
+        # (RECORDER_FINAL counts them), then the node is finished.
+        self._finals_published = 0
+        self._finals_recorded = 0
+        self._finishing_since = None
 
         step_qos = qos(topology.STEP_QOS)
         topic = topology.specimen_topic
@@ -96,6 +103,8 @@ class IntegratorNode(Node):
         self.create_subscription(String, topology.RECORDER_MATCHED, self._on_recorder_matched,
                                  qos(topology.PARAMETERS_QOS))
         self.create_subscription(Int64, topology.RECORDER_COMMITTED, self._on_recorder_committed,
+                                 qos(topology.PARAMETERS_QOS))
+        self.create_subscription(Int64, topology.RECORDER_FINAL, self._on_recorder_final,
                                  qos(topology.PARAMETERS_QOS))
         self.create_service(Trigger, 'start_test', self._srv_start)
         self.create_service(Trigger, 'pause_test', self._srv_pause)
@@ -240,6 +249,8 @@ class IntegratorNode(Node):
             msg.energy_error, msg.tracking_error = last.energy_error, last.tracking_error
         msg.header.stamp = stamp if stamp is not None else self.get_clock().now().to_msg()
         self._status_pub.publish(msg)
+        if msg.state in (TestStatus.STATE_DONE, TestStatus.STATE_ABORTED):
+            self._finals_published += 1
         self._status_at = time.monotonic()
 
     def _publish_limit(self, trip: loop.LimitTrip) -> None:
@@ -254,15 +265,40 @@ class IntegratorNode(Node):
         self.get_logger().error(trip.reason)
 
     def _finish(self) -> None:
-        if self.finished:
+        """The test is DONE or ABORTED: its final status goes out, and the node is finished once
+        the recorder has committed every final status (at most FINAL_WAIT s); without a
+        recorder, once DDS has every reader's acknowledgement (at most FINAL_WAIT s)."""
+        if self.finished or self._finishing_since is not None:
             return
         self._publish_status()
+        self._finishing_since = time.monotonic()
+        if 'recorder' in self._wait_for:
+            self._maybe_finished()
+            return
         try:
-            self._status_pub.wait_for_all_acked(Duration(seconds=2.0))
+            self._status_pub.wait_for_all_acked(Duration(seconds=FINAL_WAIT))
         except Exception as exc:  # rclpy's RCLError: the context is shutting down (a SIGINT
             # racing an abort); the status is published, only its acknowledgement is unknown
             self.get_logger().warn(f'final status not acknowledged: '
                                    f'{" ".join(str(exc).split())}')
+        self._finished()
+
+    def _on_recorder_final(self, msg: Int64) -> None:
+        self._finals_recorded = max(self._finals_recorded, msg.data)
+        self._maybe_finished()
+
+    def _maybe_finished(self) -> None:
+        if self._finishing_since is None or self.finished:
+            return
+        if self._finals_recorded >= self._finals_published:
+            self._finished()
+        elif time.monotonic() - self._finishing_since > FINAL_WAIT:
+            self.get_logger().warn(
+                f'the recorder committed {self._finals_recorded} of the '
+                f'{self._finals_published} final statuses within {FINAL_WAIT:g} s')
+            self._finished()
+
+    def _finished(self) -> None:
         self.exit_code = topology.EXIT_OK if self.loop.state == loop.DONE else \
             topology.EXIT_ABORTED
         self.get_logger().info(f'test {loop.STATE_NAMES[self.loop.state]}: {self.loop.reason}; '
@@ -301,6 +337,9 @@ class IntegratorNode(Node):
 
     def _tick(self) -> None:
         now = time.monotonic()
+        if self._finishing_since is not None:
+            self._maybe_finished()
+            return
         state = self.loop.state
         if state in (loop.IDLE, loop.PAUSED, loop.HOLDING) and now - self._status_at > 1.0:
             self._publish_status()  # heartbeat: a monitor joining now learns the state

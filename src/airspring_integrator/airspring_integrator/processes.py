@@ -70,22 +70,21 @@ class NodeProcess:
     def wait(self, timeout: Optional[float] = None) -> int:
         return self.popen.wait(timeout)
 
+    def send(self, sig: int) -> bool:
+        """Send `sig` to the process's group if it still runs; False if it has exited."""
+        if self.popen.poll() is not None:
+            return False
+        if sig == signal.SIGKILL:
+            self.killed = True
+        try:
+            os.killpg(self.popen.pid, sig)
+        except ProcessLookupError:
+            return False
+        return True
+
     def stop(self, grace: float = 3.0) -> int:
         """Stop the process: SIGINT, then SIGTERM, then SIGKILL; returns its exit code."""
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            if self.popen.poll() is not None:
-                break
-            if sig == signal.SIGKILL:
-                self.killed = True
-            try:
-                os.killpg(self.popen.pid, sig)
-            except ProcessLookupError:
-                break
-            try:
-                self.popen.wait(grace)
-            except subprocess.TimeoutExpired:
-                continue
-        return self.popen.wait()
+        return stop_all([self], grace)[0]
 
     def kill(self) -> None:
         """SIGKILL at once (crash simulation)."""
@@ -95,6 +94,26 @@ class NodeProcess:
         except ProcessLookupError:
             pass
         self.popen.wait()
+
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGKILL)
+
+
+def stop_all(procs: Sequence[NodeProcess], grace: float = 3.0) -> list:
+    """Stop processes together: SIGINT to every one still running, up to `grace` s for all of
+    them to exit, then SIGTERM to those left, then SIGKILL; their exit codes, in order."""
+    for sig in STOP_SIGNALS:
+        sent = [p for p in procs if p.send(sig)]
+        if not sent:
+            break
+        deadline = time.monotonic() + grace
+        for p in sent:
+            try:
+                p.popen.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+    return [p.popen.wait() for p in procs]
+
 
 
 def _held_flock_inodes(locks: pathlib.Path = pathlib.Path('/proc/locks')) -> Optional[set]:

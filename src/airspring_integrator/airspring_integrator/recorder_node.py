@@ -34,7 +34,7 @@ from airspring_integrator.bag import (KEY_SOFTWARE_VERSION, KEY_TEST_PARAMETERS,
 from airspring_integrator.status_bytes import state_and_step
 from airspring_core import topology
 from airspring_core.topology import (DISPLACEMENT_COMMAND, EXIT_ABORTED, PRESSURE_SETPOINT,
-                                     RECORDER_COMMITTED, RECORDER_MATCHED, STATUS,
+                                     RECORDER_COMMITTED, RECORDER_FINAL, RECORDER_MATCHED, STATUS,
                                      TEST_PARAMETERS)
 from airspring_ros import qos, run_node
 
@@ -135,8 +135,10 @@ class Recorder(Node):
         self._clock = self.get_clock()
         self.failed = None  # the write error that stopped recording, if any
         self.final_recorded = False  # a DONE or ABORTED status is in the bag
+        self._finals = 0  # DONE or ABORTED statuses committed, announced on RECORDER_FINAL
         self.exit_code = 0
         self._committed_pub = self.create_publisher(Int64, RECORDER_COMMITTED, PARAMETERS_QOS)
+        self._final_pub = self.create_publisher(Int64, RECORDER_FINAL, PARAMETERS_QOS)
         self._status_pub = self.create_publisher(TestStatus, STATUS, STATUS_QOS)
         self._subscriptions_by_topic = {}
         self._echoes = {}  # topic -> {echo_key: count} of own publications DDS brings back
@@ -200,10 +202,12 @@ class Recorder(Node):
                 return
             if is_status:
                 state, step = state_and_step(data)
-                if state in (TestStatus.STATE_DONE, TestStatus.STATE_ABORTED):
-                    self.final_recorded = True
                 if state != TestStatus.STATE_IDLE:
                     self._committed_pub.publish(Int64(data=int(step)))
+                if state in (TestStatus.STATE_DONE, TestStatus.STATE_ABORTED):
+                    self.final_recorded = True
+                    self._finals += 1
+                    self._final_pub.publish(Int64(data=self._finals))
         return callback
 
     def local_callback(self, sub):

@@ -22,6 +22,7 @@ from airspring_core.topology import RECORDED_TOPICS
 from airspring_ros import qos as rclpy_qos
 
 DISCOVERY_WAIT = 1.0  # [s] before the first message, so subscribers can match
+ACK_WAIT = 2.0  # [s] at most, after the last message, for the subscribers' acknowledgements
 SUBSCRIBER_TIMEOUT = 30.0  # [s] the longest wait for --wait-for-subscribers
 
 
@@ -90,9 +91,14 @@ def replay(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None,
                     break
                 publishers[topic].publish(data)
                 published += 1
+        # Reliable topics: let the last messages reach the subscribers, at most ACK_WAIT s in
+        # all (acknowledgements come with Fast DDS's periodic heartbeat, not at once).
+        deadline = time.monotonic() + ACK_WAIT
         for publisher in publishers.values():
-            if context.ok():  # reliable topics: let the last messages reach the subscribers
-                publisher.wait_for_all_acked(Duration(seconds=2.0))
+            left = deadline - time.monotonic()
+            if not context.ok() or left <= 0:
+                break
+            publisher.wait_for_all_acked(Duration(seconds=left))
         node.get_logger().info(f'replayed {published} messages')
     finally:
         node.destroy_node()

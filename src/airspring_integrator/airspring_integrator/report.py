@@ -85,10 +85,12 @@ def recorded_quality(record) -> dict:
 
 
 def report_bag(path, plot: str = None) -> dict:
-    """Summary of the bag at `path` (same keys as `airspring simulate`, plus RUN_KEYS)."""
-    if bagmod.read_bag(path).parameters.get('structure', 'sdof') != 'sdof':
-        return report_structure(path, plot)
-    record = bagmod.bag_series(path)
+    """Summary of the bag at `path` (same keys as `airspring simulate`, plus RUN_KEYS). The bag
+    is read once."""
+    bag = bagmod.read_bag(path)
+    if bag.parameters.get('structure', 'sdof') != 'sdof':
+        return report_structure(bag, plot)
+    record = bagmod.bag_series(bag)
     series = series_from_bag(record)
     out = response_figures(series)
     out.update(recorded_quality(record))
@@ -104,7 +106,7 @@ def report_bag(path, plot: str = None) -> dict:
         # there (its recorder may still have closed the bag on the SIGTERM it got).
         out['final_state'] = f'INTERRUPTED (last status {out["final_state"]})'
     out['test_finished'] = out['final_state'] == 'DONE'
-    out.update(_rates(path))
+    out.update(_rates(bag))
     if plot:
         report_figure(record, series, out, plot)
     return out
@@ -127,18 +129,19 @@ def report_structure(path, plot: str = None) -> dict:
     from airspring_core.loop import recorded_run
     from airspring_integrator.bag import specimen_series
 
-    record = specimen_series(path)
+    bag = bagmod.as_record(path)
+    record = specimen_series(bag)
     params = _reportable(record)
     exp = StructureExperiment(params)
     run = recorded_run(params, record.stroke_command, record.stroke, record.force)
     out = exp.figures(run)
     out['case'] = record.parameters.get('case', '')
     out['specimens'] = list(record.specimens)
-    out['bag'] = str(path)
+    out['bag'] = bag.path
     out['complete'] = bool(record.complete)
     out['final_state'] = _final_state(record.state)
     out['test_finished'] = out['final_state'] == 'DONE'
-    out.update(_rates(path))
+    out.update(_rates(bag))
     if plot:
         structure_figure(exp, run, record, out, plot)
     return out
@@ -283,12 +286,12 @@ def report_figure(record: 'bagmod.BagSeries', series: Series, summary: dict, pat
     return drawn
 
 
-def _rates(path) -> dict:
-    """steps_per_second (from the recorded command times), ignored_messages (last status),
+def _rates(bag) -> dict:
+    """Of a bag (its path or BagRecord): steps_per_second (from the recorded command times), ignored_messages (last status),
     rejected_messages (commands the rig-side nodes refused, by their LimitEvents),
     rejected_recorded (commands the recorder found unauthenticated, kept under <topic>_rejected)
     and limit_events."""
-    rec = bagmod.read_bag(path)
+    rec = bagmod.as_record(bag)
     commands = rec.topic('displacement_command')
     statuses = rec.topic('status')
     out = {'steps_per_second': float('nan'), 'ignored_messages': 0}

@@ -25,7 +25,7 @@ from airspring_core import auth, topology
 from airspring_core.states import TestState
 from airspring_integrator import config
 from airspring_integrator.isolation import claim_domain
-from airspring_integrator.processes import NodeProcess, clean_fastdds_shm
+from airspring_integrator.processes import NodeProcess, clean_fastdds_shm, stop_all
 
 # backend -> nodes started next to the integrator: (package, executable, node name)
 BACKENDS = topology.BACKENDS
@@ -713,12 +713,17 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
                     integrator.stop()
                 integrator.wait(timeout=10)
         if monitor is not None:
-            for _ in range(5):
-                monitor.spin(0.05)  # the final status, for the progress line
+            for _ in range(5):  # the final status, for the progress line
+                if monitor.last is not None and TestState(monitor.last.state).final:
+                    break
+                monitor.spin(0.05)
         if integrator is not None:
             code = integrator.wait()
-        for p in procs:
-            if p is not recorder and p is not integrator:
+        # The rig side together (SIGINT to all, then the wait), the recorder last.
+        rest = [p for p in procs if p is not recorder and p is not integrator]
+        stop_all([p for p in rest if isinstance(p, NodeProcess)])
+        for p in rest:
+            if not isinstance(p, NodeProcess):
                 p.stop()
         if recorder is not None:
             rc = recorder.stop(grace=5.0)

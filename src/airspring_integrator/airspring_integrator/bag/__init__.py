@@ -17,7 +17,7 @@ when closed cleanly; record with sqlite3 (the default) when a crash must not los
 """
 
 from airspring_integrator.bag.msgtypes import MSG_PACKAGE, to_qos, typestore
-from airspring_integrator.bag.reader import BagRecord, find_topic, read_bag, read_raw
+from airspring_integrator.bag.reader import BagRecord, as_record, find_topic, read_bag, read_raw
 from airspring_integrator.bag.recovery import reindex
 from airspring_integrator.bag.resume import copy_committed
 from airspring_integrator.bag.series import (STATE_NONE, STATUS_DONE, STATUS_HOLDING,
@@ -29,6 +29,6 @@ from airspring_integrator.bag.writer import (BAG_VERSION, KEY_SOFTWARE_VERSION,
 
 __all__ = ['BAG_VERSION', 'KEY_SOFTWARE_VERSION', 'KEY_TEST_PARAMETERS', 'MSG_PACKAGE',
            'STATE_NONE', 'STATUS_DONE', 'STATUS_HOLDING', 'STATUS_PAUSED', 'STATUS_RUNNING',
-           'STORAGES', 'BagRecord', 'BagSeries', 'BagWriter', 'SpecimenSeries', 'bag_series',
-           'copy_committed', 'find_topic', 'read_bag', 'read_raw', 'reindex', 'specimen_series',
-           'to_qos', 'typestore']
+           'STORAGES', 'BagRecord', 'BagSeries', 'BagWriter', 'SpecimenSeries', 'as_record',
+           'bag_series', 'copy_committed', 'find_topic', 'read_bag', 'read_raw', 'reindex',
+           'specimen_series', 'to_qos', 'typestore']

@@ -28,6 +28,7 @@ class BagRecord:
     :ivar parameters: the test parameters (custom_data, else the last test_parameters message).
     :ivar complete: False when the writer did not close the bag (killed; recovered by reindex).
     :ivar storage: 'sqlite3' or 'mcap'.
+    :ivar path: the bag directory it was read from.
     """
 
     topics: dict
@@ -36,6 +37,7 @@ class BagRecord:
     parameters: dict
     complete: bool
     storage: str
+    path: str = ''
 
     @property
     def message_count(self) -> int:
@@ -130,7 +132,14 @@ def read_bag(path) -> BagRecord:
     finally:
         reader.close()
     return BagRecord(topics=topics, types=types, custom_data=custom,
-                     parameters=_parameters(custom, topics), complete=complete, storage=storage)
+                     parameters=_parameters(custom, topics), complete=complete, storage=storage,
+                     path=str(path))
+
+
+def as_record(bag) -> BagRecord:
+    """`bag` itself if it is a BagRecord (a bag read once, looked at several ways), else
+    read_bag(bag)."""
+    return bag if isinstance(bag, BagRecord) else read_bag(bag)
 
 
 def read_raw(path, topics: Optional[Sequence[str]] = None) -> list:

@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from airspring_core.states import TestState
-from airspring_integrator.bag.reader import read_bag
+from airspring_integrator.bag.reader import as_record
 
 
 STATE_NONE = -1
@@ -104,9 +104,9 @@ def bag_series(path) -> BagSeries:
 
     A step is committed when both its displacement command and its reaction are in the bag and,
     if the bag holds status messages, the integrator has reported it (status step >= it), so a
-    step cut off by a crash is left out.
+    step cut off by a crash is left out. `path` may also be the bag's BagRecord (read_bag).
     """
-    record = read_bag(path)
+    record = as_record(path)
     commands = _first_by_step(record.topic('displacement_command'))
     reactions = _first_by_step(record.topic('reaction'))
     setpoints = _first_by_step(record.topic('pressure_setpoint'))

@@ -17,7 +17,7 @@ import numpy as np
 
 from airspring_core import topology
 from airspring_core.loop import specimen_names
-from airspring_integrator.bag.reader import read_bag
+from airspring_integrator.bag.reader import as_record
 from airspring_integrator.bag.series import STATE_NONE, bag_series, quality_columns
 
 
@@ -70,13 +70,15 @@ def _by_step(messages) -> dict:
 
 
 def specimen_series(path, specimens: Optional[Sequence[str]] = None) -> SpecimenSeries:
-    """The committed steps of the test in bag `path`, every specimen a column.
+    """The committed steps of the test in bag `path` (or its BagRecord), every specimen a
+    column.
 
     :param specimens: the specimen names; default: those of the bag's test parameters
         (loop.specimen_names).
     """
     if specimens is None:
-        specimens = specimen_names(read_bag(path).parameters or {})
+        path = as_record(path)
+        specimens = specimen_names(path.parameters or {})
     specimens = tuple(specimens)
     if specimens == ('',):
         rec = bag_series(path)
@@ -87,7 +89,7 @@ def specimen_series(path, specimens: Optional[Sequence[str]] = None) -> Specimen
                               col(rec.stroke), col(rec.force), col(rec.pressure_setpoint),
                               col(rec.pressure), rec.state, rec.parameters, rec.complete,
                               rec.energy_error, rec.tracking_error)
-    record = read_bag(path)
+    record = as_record(path)
     topic = topology.specimen_topic
     tables = {}
     for s in specimens:
@@ -95,7 +97,7 @@ def specimen_series(path, specimens: Optional[Sequence[str]] = None) -> Specimen
             topology.DISPLACEMENT_COMMAND, topology.REACTION, topology.PRESSURE_SETPOINT,
             topology.PRESSURE)}
         if '/' + names[topology.DISPLACEMENT_COMMAND] not in record.topics:
-            raise ValueError(f'bag {path} holds no /{names[topology.DISPLACEMENT_COMMAND]}: '
+            raise ValueError(f'bag {record.path} holds no /{names[topology.DISPLACEMENT_COMMAND]}: '
                              f'it is not a record of specimen {s}')
         tables[s] = {name: _by_step(record.topics.get('/' + full, []))
                      for name, full in names.items()}
