@@ -61,13 +61,19 @@ class StatusThinning:
 
 def deliver_locally(nodes) -> LocalDelivery:
     """`topology.COMPOSED_LOCAL_TOPICS` in-process between all the nodes, the integrator's
-    included; with the recorder among them, to it too, with the recorder's commit reports in
-    process and the status thinned on DDS (`StatusThinning`)."""
+    included; with the recorder among them, to it too, with the recorder's commit and final
+    reports in process, the status thinned on DDS (`StatusThinning`) and the test started as
+    soon as its peers are ready (no settling time for other processes' endpoints)."""
+    from airspring_integrator.integrator_node import IntegratorNode
     from airspring_integrator.recorder_node import Recorder
     recorders = [n for n in nodes if isinstance(n, Recorder)]
     if not recorders:
         return LocalDelivery(nodes, topology.COMPOSED_LOCAL_TOPICS)
-    return LocalDelivery(nodes, topology.COMPOSED_LOCAL_TOPICS + (topology.RECORDER_COMMITTED,),
+    for node in nodes:
+        if isinstance(node, IntegratorNode):
+            node.start_settle = 0.0  # every peer is here: nothing else has to match first
+    return LocalDelivery(nodes, topology.COMPOSED_LOCAL_TOPICS + (topology.RECORDER_COMMITTED,
+                                                                  topology.RECORDER_FINAL),
                          recorders=recorders, thin={topology.STATUS: StatusThinning()})
 
 

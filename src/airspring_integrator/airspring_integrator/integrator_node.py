@@ -34,6 +34,7 @@ from airspring_ros import declare, qos, run_node
 SOFTWARE_VERSION = '0.1.0'
 # [s] the longest the node waits at the end for its final status to be recorded (acknowledged)
 FINAL_WAIT = 2.0
+START_SETTLE = 0.5  # [s] see IntegratorNode.start_settle
 
 
 class IntegratorNode(Node):
@@ -70,6 +71,9 @@ class IntegratorNode(Node):
         self._finals_published = 0
         self._finals_recorded = 0
         self._finishing_since = None
+        # [s] the peers stay ready this long before the test starts, so that the endpoints of
+        # other processes match too (0 in a process that holds every peer and the recorder)
+        self.start_settle = START_SETTLE
 
         step_qos = qos(topology.STEP_QOS)
         topic = topology.specimen_topic
@@ -348,7 +352,7 @@ class IntegratorNode(Node):
                 self._ready_since = None
             elif self._ready_since is None:
                 self._ready_since = now
-            elif now - self._ready_since > 0.5:  # let endpoint matching settle
+            elif now - self._ready_since > self.start_settle:
                 self._after(self.loop.start())
             return
         if self._gated is not None and state in (loop.RUNNING, loop.HOLDING):
