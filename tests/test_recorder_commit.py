@@ -1,6 +1,7 @@
 """The recorder commits a step's messages once, with the step's status: the specimen's pressure
 topics included (they were committed one by one as they came)."""
 
+import contextlib
 import sqlite3
 
 from airspring_msgs.msg import (PressureMeasurement, PressureSetpoint, ReactionMeasurement,
@@ -29,12 +30,21 @@ def committed(bag) -> dict:
                                'topics.id = messages.topic_id GROUP BY topics.name'))
 
 
-def test_the_specimen_pressure_topics_wait_for_the_status_of_their_step(tmp_path):
+@contextlib.contextmanager
+def recorder(tmp_path):
+    """A recorder process writing tmp_path/bag (yielded), stopped at the end."""
     bag = tmp_path / 'bag'
-    log = open(tmp_path / 'recorder.log', 'w')
-    proc = NodeProcess('airspring_integrator', 'recorder', ros_args=['-p', f'bag:={bag}'],
-                       log=log)
-    try:
+    with open(tmp_path / 'recorder.log', 'w') as log:
+        proc = NodeProcess('airspring_integrator', 'recorder', ros_args=['-p', f'bag:={bag}'],
+                           log=log)
+        try:
+            yield bag
+        finally:
+            proc.stop()
+
+
+def test_the_specimen_pressure_topics_wait_for_the_status_of_their_step(tmp_path):
+    with recorder(tmp_path) as bag:
         with ros_node('step_source') as (node, executor):
             pubs = {name: node.create_publisher(type(msg), name, qos(topology.STEP_QOS))
                     for name, msg in STEP_TOPICS}
@@ -70,9 +80,6 @@ def test_the_specimen_pressure_topics_wait_for_the_status_of_their_step(tmp_path
             status.publish(TestStatus(state=TestStatus.STATE_RUNNING, step=3))
             assert spin_until(executor, lambda: 3 in acks, 30.0)
             after = committed(bag)
-    finally:
-        proc.stop()
-        log.close()
     assert after == {'/' + name: 2 for name in dict(STEP_TOPICS)} | {'/status': 3}
 
 
@@ -80,11 +87,7 @@ def test_the_recorder_counts_the_final_statuses_it_has_committed(tmp_path):
     """recorder/final carries how many DONE or ABORTED statuses are committed to the bag: the
     integrator ends on it once every final status it published is there (a RUNNING status
     is not counted; each final one is, as it is committed)."""
-    bag = tmp_path / 'bag'
-    log = open(tmp_path / 'recorder.log', 'w')
-    proc = NodeProcess('airspring_integrator', 'recorder', ros_args=['-p', f'bag:={bag}'],
-                       log=log)
-    try:
+    with recorder(tmp_path) as bag:
         with ros_node('status_source') as (node, executor):
             status = node.create_publisher(TestStatus, topology.STATUS,
                                            qos(topology.STATUS_QOS))
@@ -105,6 +108,3 @@ def test_the_recorder_counts_the_final_statuses_it_has_committed(tmp_path):
             status.publish(TestStatus(state=TestStatus.STATE_DONE, step=8))
             assert spin_until(executor, lambda: finals == [1, 2], 30.0)
             assert committed(bag) == {'/status': 3}
-    finally:
-        proc.stop()
-        log.close()
