@@ -117,16 +117,16 @@ def test_bag_holds_every_step_once_in_order(sim_run):
 
 def test_the_integrator_ends_once_the_recorder_has_committed_its_final_statuses(sim_run):
     """The integrator publishes DONE twice (after the last step, and as it finishes) and ends
-    when recorder/final counts both in the bag: not on the FINAL_WAIT fallback, which logs a
-    warning (waiting for DDS acknowledgements instead cost about 3 s per test: Fast DDS's
-    reliable readers acknowledge with its periodic heartbeat)."""
+    when recorder/final announces the stamp of the second, committed: not on the FINAL_WAIT
+    fallback, which logs a warning (waiting for DDS acknowledgements instead cost about 3 s per
+    test: Fast DDS's reliable readers acknowledge with its periodic heartbeat)."""
     cwd, run, _ = sim_run
     record = read_bag(cwd / run['bag'])
     done = [int(m.step) for _, m in record.topic(topology.STATUS)
             if m.state == TestStatus.STATE_DONE]
     assert done == [STEPS, STEPS]
     log = (cwd / run['run_dir'] / 'logs' / 'integrator.log').read_text()
-    assert 'final statuses within' not in log
+    assert 'has not reported the final status committed' not in log
     assert f'test DONE: {STEPS} steps done' in log
 
 

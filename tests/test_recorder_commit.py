@@ -83,10 +83,11 @@ def test_the_specimen_pressure_topics_wait_for_the_status_of_their_step(tmp_path
     assert after == {'/' + name: 2 for name in dict(STEP_TOPICS)} | {'/status': 3}
 
 
-def test_the_recorder_counts_the_final_statuses_it_has_committed(tmp_path):
-    """recorder/final carries how many DONE or ABORTED statuses are committed to the bag: the
-    integrator ends on it once every final status it published is there (a RUNNING status
-    is not counted; each final one is, as it is committed)."""
+def test_the_recorder_announces_each_final_status_it_has_committed_by_its_stamp(tmp_path):
+    """recorder/final carries the header stamp [ns] of each DONE or ABORTED status once it is
+    committed to the bag, whoever published it (here an abort with no stamp, as `airspring
+    run` sends it, then a DONE): the integrator ends once the stamp of its own last final
+    status comes back. A RUNNING status is not announced."""
     with recorder(tmp_path) as bag:
         with ros_node('status_source') as (node, executor):
             status = node.create_publisher(TestStatus, topology.STATUS,
@@ -94,7 +95,7 @@ def test_the_recorder_counts_the_final_statuses_it_has_committed(tmp_path):
             finals, acks = [], []
             node.create_subscription(Int64, topology.RECORDER_FINAL,
                                      lambda m: finals.append(m.data),
-                                     qos(topology.PARAMETERS_QOS))
+                                     qos(topology.LATCHED_QOS))
             node.create_subscription(Int64, topology.RECORDER_COMMITTED,
                                      lambda m: acks.append(m.data),
                                      qos(topology.PARAMETERS_QOS))
@@ -102,9 +103,11 @@ def test_the_recorder_counts_the_final_statuses_it_has_committed(tmp_path):
             status.publish(TestStatus(state=TestStatus.STATE_RUNNING, step=7))
             assert spin_until(executor, lambda: 7 in acks, 30.0)
             assert finals == []  # a RUNNING status is not final
-            status.publish(TestStatus(state=TestStatus.STATE_DONE, step=8))
-            assert spin_until(executor, lambda: finals == [1], 30.0)
+            status.publish(TestStatus(state=TestStatus.STATE_ABORTED, reason='from elsewhere'))
+            assert spin_until(executor, lambda: finals == [0], 30.0)
             assert committed(bag) == {'/status': 2}  # announced once committed
-            status.publish(TestStatus(state=TestStatus.STATE_DONE, step=8))
-            assert spin_until(executor, lambda: finals == [1, 2], 30.0)
+            done = TestStatus(state=TestStatus.STATE_DONE, step=8)
+            done.header.stamp.sec, done.header.stamp.nanosec = 1_797_000_000, 123_456_789
+            status.publish(done)
+            assert spin_until(executor, lambda: finals == [0, 1_797_000_000_123_456_789], 30.0)
             assert committed(bag) == {'/status': 3}

@@ -24,10 +24,10 @@ RECORDER_MATCHED = 'recorder/matched'
 # recorded): the integrator sends step n + 2 only once step n is committed, so a recorder that
 # cannot write holds the test within one step.
 RECORDER_COMMITTED = 'recorder/committed'
-# How many final statuses (DONE or ABORTED) the recorder has committed to the bag
-# (std_msgs/Int64, not recorded): the integrator ends once every final status it published is in
-# the bag. (Waiting for DDS acknowledgements instead costs about 3 s at the end of every test:
-# Fast DDS's reliable readers acknowledge with its periodic heartbeat.)
+# The header stamp [ns] of each final status (DONE or ABORTED, whoever published it) once the
+# recorder has committed it (std_msgs/Int64, not recorded): the integrator ends once its own last
+# final status is in the bag. (Waiting for DDS acknowledgements instead costs about 3 s at the
+# end of every test: Fast DDS's reliable readers acknowledge with its periodic heartbeat.)
 RECORDER_FINAL = 'recorder/final'
 # Inside the simulated rig: the actuator's held stroke to the specimen, the specimen's force back.
 SPECIMEN_STROKE = 'specimen/stroke'

@@ -8,9 +8,10 @@ set-point on the specimen's topics (`fl/displacement_command`, ..., topology.spe
 commits step n once every specimen's reaction and pressure of step n is in. Services start_test, pause_test, resume_test and abort_test
 (std_srvs/Trigger). A watchdog timer holds the test (re-sending the awaited command) when no
 measurement arrives in `step_timeout` (re-sending to the specimens that have not answered)
-and aborts after `abort_timeout`. When the test ends the node
-publishes DONE (or ABORTED), waits for the status to be acknowledged, and exits with 0 (1 on
-abort). No callback blocks; the loop is driven by message arrivals.
+and aborts after `abort_timeout`. When the test ends the node publishes DONE (or ABORTED) and
+exits with 0 (1 on abort) once the recorder reports that status committed (`recorder/final`, at
+most FINAL_WAIT s; without a recorder, once DDS has it acknowledged). No callback blocks; the
+loop is driven by message arrivals.
 """
 
 import json
@@ -27,14 +28,35 @@ from std_srvs.srv import Trigger
 
 from airspring_core import loop
 from airspring_integrator import config
-from airspring_integrator.status_bytes import state_and_step
+from airspring_integrator.status_bytes import stamp_ns, state_and_step
 from airspring_core import topology
 from airspring_ros import declare, qos, run_node
 
 SOFTWARE_VERSION = '0.1.0'
-# [s] the longest the node waits at the end for its final status to be recorded (acknowledged)
+# [s] the longest the node waits at the end for its final status to be committed by the recorder
+# (without a recorder: acknowledged by every reader)
 FINAL_WAIT = 2.0
 START_SETTLE = 0.5  # [s] see IntegratorNode.start_settle
+
+
+class FinalStatuses:
+    """Whether the last final status (DONE or ABORTED) this node published is in the bag: the
+    recorder announces the stamp of every final status it commits, another node's too (an
+    abort from `airspring run` or a hardware bridge), so only this node's last stamp counts."""
+
+    def __init__(self):
+        self.last = None  # [ns] the stamp of this node's last final status
+        self._committed = set()  # [ns] the stamps the recorder announced
+
+    def published(self, stamp: int) -> None:
+        self.last = stamp
+
+    def committed(self, stamp: int) -> None:
+        self._committed.add(stamp)
+
+    @property
+    def in_bag(self) -> bool:
+        return self.last is not None and self.last in self._committed
 
 
 class IntegratorNode(Node):
@@ -66,10 +88,9 @@ class IntegratorNode(Node):
         # Recorder gate: step n + 2 is sent only once the recorder has committed step n.
         self._committed = None if 'recorder' in self._wait_for else float('inf')
         self._gated = None  # (command, since) held back until the recorder catches up
-        # The end: every final status published (DONE or ABORTED) is in the bag
-        # (RECORDER_FINAL counts them), then the node is finished.
-        self._finals_published = 0
-        self._finals_recorded = 0
+        # The end: the last final status published (DONE or ABORTED) is in the bag, then the
+        # node is finished.
+        self._finals = FinalStatuses()
         self._finishing_since = None
         # [s] the peers stay ready this long before the test starts, so that the endpoints of
         # other processes match too (0 in a process that holds every peer and the recorder)
@@ -109,7 +130,7 @@ class IntegratorNode(Node):
         self.create_subscription(Int64, topology.RECORDER_COMMITTED, self._on_recorder_committed,
                                  qos(topology.PARAMETERS_QOS))
         self.create_subscription(Int64, topology.RECORDER_FINAL, self._on_recorder_final,
-                                 qos(topology.PARAMETERS_QOS))
+                                 qos(topology.LATCHED_QOS))
         self.create_service(Trigger, 'start_test', self._srv_start)
         self.create_service(Trigger, 'pause_test', self._srv_pause)
         self.create_service(Trigger, 'resume_test', self._srv_resume)
@@ -254,7 +275,7 @@ class IntegratorNode(Node):
         msg.header.stamp = stamp if stamp is not None else self.get_clock().now().to_msg()
         self._status_pub.publish(msg)
         if msg.state in (TestStatus.STATE_DONE, TestStatus.STATE_ABORTED):
-            self._finals_published += 1
+            self._finals.published(stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec))
         self._status_at = time.monotonic()
 
     def _publish_limit(self, trip: loop.LimitTrip) -> None:
@@ -268,13 +289,21 @@ class IntegratorNode(Node):
         self._limit_pub.publish(msg)
         self.get_logger().error(trip.reason)
 
+    @property
+    def wait_for(self) -> tuple:
+        """The nodes the test waits for before it starts (parameter wait_for_nodes)."""
+        return tuple(self._wait_for)
+
     def _finish(self) -> None:
         """The test is DONE or ABORTED: its final status goes out, and the node is finished once
-        the recorder has committed every final status (at most FINAL_WAIT s); without a
-        recorder, once DDS has every reader's acknowledgement (at most FINAL_WAIT s)."""
+        the recorder has committed it (at most FINAL_WAIT s); without a recorder, once DDS has
+        every reader's acknowledgement (at most FINAL_WAIT s). The exit code is set at once (a
+        SIGINT meanwhile still ends the process with it)."""
         if self.finished or self._finishing_since is not None:
             return
         self._publish_status()
+        self.exit_code = topology.EXIT_OK if self.loop.state == loop.DONE else \
+            topology.EXIT_ABORTED
         self._finishing_since = time.monotonic()
         if 'recorder' in self._wait_for:
             self._maybe_finished()
@@ -288,23 +317,20 @@ class IntegratorNode(Node):
         self._finished()
 
     def _on_recorder_final(self, msg: Int64) -> None:
-        self._finals_recorded = max(self._finals_recorded, msg.data)
+        self._finals.committed(msg.data)
         self._maybe_finished()
 
     def _maybe_finished(self) -> None:
         if self._finishing_since is None or self.finished:
             return
-        if self._finals_recorded >= self._finals_published:
+        if self._finals.in_bag:
             self._finished()
         elif time.monotonic() - self._finishing_since > FINAL_WAIT:
-            self.get_logger().warn(
-                f'the recorder committed {self._finals_recorded} of the '
-                f'{self._finals_published} final statuses within {FINAL_WAIT:g} s')
+            self.get_logger().warn(f'the recorder has not reported the final status committed '
+                                   f'within {FINAL_WAIT:g} s')
             self._finished()
 
     def _finished(self) -> None:
-        self.exit_code = topology.EXIT_OK if self.loop.state == loop.DONE else \
-            topology.EXIT_ABORTED
         self.get_logger().info(f'test {loop.STATE_NAMES[self.loop.state]}: {self.loop.reason}; '
                                f'{self.loop.ignored} ignored messages')
         self.finished = True

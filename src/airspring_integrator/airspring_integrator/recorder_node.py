@@ -4,7 +4,8 @@ Subscribes raw (CDR bytes, no deserialization) to each topic of `topology.RECORD
 publishers' QoS and stores the bytes unchanged, stamped with the receive time, under the topic's
 resolved (absolute) name, as `ros2 bag record` does. With the default sqlite3 storage the bag
 is committed once per step: when the integrator's status of step n arrives (the last message of
-step n), everything up to it is committed and `recorder/committed` announces n. A SIGKILL loses
+step n), everything up to it is committed and `recorder/committed` announces n; a final status
+(DONE or ABORTED) once committed is announced by its stamp on `recorder/final`. A SIGKILL loses
 at most the step in flight; SIGINT or SIGTERM closes the bag cleanly. The test_parameters message
 also goes into the bag's custom_data. With parameter `specimens` (a vehicle's corners, e.g.
 'fl,fr,rl,rr') it records each specimen's topics (/fl/reaction, ...; topology.recorded_topics):
@@ -31,7 +32,7 @@ from std_msgs.msg import Int64, String
 
 from airspring_integrator.bag import (KEY_SOFTWARE_VERSION, KEY_TEST_PARAMETERS, STORAGES,
                                       BagWriter, copy_committed)
-from airspring_integrator.status_bytes import state_and_step
+from airspring_integrator.status_bytes import state_and_step, status_stamp_ns
 from airspring_core import topology
 from airspring_core.topology import (DISPLACEMENT_COMMAND, EXIT_ABORTED, PRESSURE_SETPOINT,
                                      RECORDER_COMMITTED, RECORDER_FINAL, RECORDER_MATCHED, STATUS,
@@ -39,6 +40,7 @@ from airspring_core.topology import (DISPLACEMENT_COMMAND, EXIT_ABORTED, PRESSUR
 from airspring_ros import qos, run_node
 
 PARAMETERS_QOS = qos(topology.PARAMETERS_QOS)
+LATCHED_QOS = qos(topology.LATCHED_QOS)  # the last 10 kept for a late reader
 STATUS_QOS = qos(topology.STATUS_QOS)
 # (name, type, rclpy QoS) of every recorded topic of a one-specimen test
 RECORDED_TOPICS = tuple((name, type_name, qos(spec))
@@ -135,10 +137,9 @@ class Recorder(Node):
         self._clock = self.get_clock()
         self.failed = None  # the write error that stopped recording, if any
         self.final_recorded = False  # a DONE or ABORTED status is in the bag
-        self._finals = 0  # DONE or ABORTED statuses committed, announced on RECORDER_FINAL
         self.exit_code = 0
         self._committed_pub = self.create_publisher(Int64, RECORDER_COMMITTED, PARAMETERS_QOS)
-        self._final_pub = self.create_publisher(Int64, RECORDER_FINAL, PARAMETERS_QOS)
+        self._final_pub = self.create_publisher(Int64, RECORDER_FINAL, LATCHED_QOS)
         self._status_pub = self.create_publisher(TestStatus, STATUS, STATUS_QOS)
         self._subscriptions_by_topic = {}
         self._echoes = {}  # topic -> {echo_key: count} of own publications DDS brings back
@@ -206,8 +207,7 @@ class Recorder(Node):
                     self._committed_pub.publish(Int64(data=int(step)))
                 if state in (TestStatus.STATE_DONE, TestStatus.STATE_ABORTED):
                     self.final_recorded = True
-                    self._finals += 1
-                    self._final_pub.publish(Int64(data=self._finals))
+                    self._final_pub.publish(Int64(data=status_stamp_ns(data)))
         return callback
 
     def local_callback(self, sub):

@@ -658,7 +658,9 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
                       flush=True)
             progress = _printer(n_steps) if not quiet else (lambda msg: None)
             monitor = _Monitor(progress)
-            integrator = start(*integrator_exe, '-p', f'wait_for_nodes:={",".join(names)}',
+            # The live view is waited for too: its endpoints match before the test starts.
+            waited = names + ['live'] * (live is not None)
+            integrator = start(*integrator_exe, '-p', f'wait_for_nodes:={",".join(waited)}',
                                *(recorder_args if record_in_process else ()))
             while integrator.poll() is None:
                 monitor.spin(0.1)

@@ -1,5 +1,5 @@
-"""The state and step of a serialized TestStatus, read from its CDR bytes without building the
-message (the recorder and the integrator's abort watch take every step's status).
+"""The state, step and stamp of a serialized TestStatus, read from its CDR bytes without building
+the message (the recorder and the integrator's abort watch take every step's status).
 
 TestStatus starts with std_msgs/Header (stamp: int32 sec, uint32 nanosec; string frame_id:
 uint32 length with its NUL, then the characters), then uint8 state, then uint64 step aligned
@@ -14,6 +14,7 @@ from typing import Optional, Tuple
 _CDR_LE = b'\x00\x01'
 _U32 = struct.Struct('<I')
 _U64 = struct.Struct('<Q')
+_STAMP = struct.Struct('<iI')  # builtin_interfaces/Time: int32 sec, uint32 nanosec
 
 
 def peek(data: bytes) -> Optional[Tuple[int, int]]:
@@ -37,3 +38,18 @@ def state_and_step(data: bytes) -> Tuple[int, int]:
         status = deserialize_message(data, TestStatus)
         found = status.state, status.step
     return found
+
+
+def stamp_ns(sec: int, nanosec: int) -> int:
+    """A header stamp as one integer [ns] (what recorder/final carries)."""
+    return sec * 1_000_000_000 + nanosec
+
+
+def status_stamp_ns(data: bytes) -> int:
+    """The header stamp [ns] of a serialized TestStatus: read from its bytes, else deserialized."""
+    if len(data) >= 12 and data[:2] == _CDR_LE:
+        return stamp_ns(*_STAMP.unpack_from(data, 4))
+    from airspring_msgs.msg import TestStatus
+    from rclpy.serialization import deserialize_message
+    stamp = deserialize_message(data, TestStatus).header.stamp
+    return stamp_ns(stamp.sec, stamp.nanosec)
