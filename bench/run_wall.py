@@ -2,6 +2,7 @@
 exit, as someone running many short tests a day sees it.
 
     cd /work/main && . ./env.sh && python bench/run_wall.py [--case paper-step-10kN] [--runs 5]
+                                                            [--no-plot]
 
 Each run is exactly the CLI, `airspring run --case CASE --bag ...` (separate processes) and the
 same with `--compose`, alternating, in a fresh directory. Per run it prints the wall time from
@@ -10,7 +11,8 @@ same clock as this script's `time.time()`):
 - start: to the last node's "active" (process starts, imports, parameters, lifecycle);
 - test: from there to the integrator's "test DONE" (discovery, the start, the steps, the end);
 - stop: from there to the recorder's "closed" (stopping the nodes, closing the bag);
-- report: from there to the exit (the summary and report.png from the bag).
+- report: from there to the exit (the summary and report.png from the bag; with --no-plot,
+  `airspring run --no-plot`, the summary only).
 The last line is one JSON object with the medians per mode, every run's figures and the load
 average at the start of each run.
 """
@@ -50,12 +52,12 @@ def marks(run_dir: pathlib.Path) -> dict:
     return {'active': max(active), 'done': done, 'closed': closed}
 
 
-def one_run(case: str, mode: str, workdir: pathlib.Path) -> dict:
+def one_run(case: str, mode: str, workdir: pathlib.Path, extra=()) -> dict:
     workdir.mkdir(parents=True)
     load = os.getloadavg()[0]
     t0 = time.time()
-    out = subprocess.run(['airspring', 'run', '--case', case, *MODES[mode], '--bag', 'bag',
-                          '--json'], cwd=workdir, capture_output=True, text=True)
+    out = subprocess.run(['airspring', 'run', '--case', case, *MODES[mode], *extra, '--bag',
+                          'bag', '--json'], cwd=workdir, capture_output=True, text=True)
     t1 = time.time()
     if out.returncode != 0:
         raise RuntimeError(f'{mode} run failed (exit {out.returncode}): {out.stderr[-500:]}')
@@ -72,6 +74,7 @@ def main() -> int:
     ap.add_argument('--case', default='paper-step-10kN')
     ap.add_argument('--runs', type=int, default=5, help='runs of each mode (default 5)')
     ap.add_argument('--workdir', help='where the runs go (default a new temporary directory)')
+    ap.add_argument('--no-plot', action='store_true', help='airspring run --no-plot')
     args = ap.parse_args()
     if args.runs < 1:
         ap.error(f'--runs {args.runs}: at least 1')
@@ -79,13 +82,14 @@ def main() -> int:
     runs = []
     for i in range(args.runs):
         for mode in MODES:
-            r = one_run(args.case, mode, root / f'{mode}-{i}')
+            r = one_run(args.case, mode, root / f'{mode}-{i}',
+                        ['--no-plot'] if args.no_plot else [])
             runs.append(r)
             print(f'{mode:9s} run {i}: {r["wall_s"]:5.2f} s wall = start {r["start_s"]:4.2f} + '
                   f'test {r["test_s"]:4.2f} + stop {r["stop_s"]:4.2f} + report '
                   f'{r["report_s"]:4.2f} ({r["steps"]} steps, {r["steps_per_s"]:.0f} steps/s; '
                   f'load {r["loadavg_start"]:.2f})', flush=True)
-    result = {'case': args.case, 'runs_per_mode': args.runs}
+    result = {'case': args.case, 'runs_per_mode': args.runs, 'no_plot': args.no_plot}
     for mode in MODES:
         mine = [r for r in runs if r['mode'] == mode]
         for key in ('wall_s', 'start_s', 'test_s', 'stop_s', 'report_s'):

@@ -91,6 +91,27 @@ def test_run_writes_bag_plot_and_summary(sim_run):
     assert 'series' not in saved
 
 
+def test_no_plot_leaves_out_report_png_and_nothing_else(sim_run, tmp_path):
+    """`airspring run --no-plot` (composed here) writes no report.png; its summary is the
+    module's run's, figure for figure (the sim is deterministic), and `airspring report
+    BAG --plot` draws the PNG afterwards from the bag."""
+    _, run, _ = sim_run
+    out = airspring('run', '--case', CASE, '--compose', '--no-plot', '--json', cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    quick = json.loads(out.stdout)
+    run_dir = tmp_path / quick['run_dir']
+    assert not (run_dir / 'report.png').exists()
+    assert json.loads((run_dir / 'summary.json').read_text())['final_state'] == 'DONE'
+    keys = ('peak_displacement', 'time_of_peak', 'period', 'peak_force', 'k_min', 'k_max',
+            'steps', 'final_state', 'complete', 'rejected_messages')
+    assert {k: quick[k] for k in keys} == {k: run[k] for k in keys}
+    later = airspring('report', str(tmp_path / quick['bag']), '--json', '--plot',
+                      str(tmp_path / 'later.png'), cwd=tmp_path)
+    assert later.returncode == 0, later.stderr
+    assert {k: json.loads(later.stdout)[k] for k in keys} == {k: quick[k] for k in keys}
+    assert (tmp_path / 'later.png').stat().st_size > 10_000
+
+
 def test_bag_holds_every_step_once_in_order(sim_run):
     cwd, run, _ = sim_run
     record = read_bag(cwd / run['bag'])

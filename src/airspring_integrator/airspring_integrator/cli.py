@@ -247,7 +247,8 @@ def cmd_run(args) -> int:
         else:
             p = _params(args)
         summ = run(p, backend=args.backend, bag=args.bag, quiet=False,
-                   resume_last_step=last, live=_live(args), compose=args.compose)
+                   resume_last_step=last, live=_live(args), compose=args.compose,
+                   plot=not args.no_plot)
     except PreflightError as exc:
         raise UsageError(str(exc)) from None
     except RunError as exc:
@@ -411,6 +412,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--resume', metavar='BAG', help='continue an interrupted test from the last '
                    'committed step of its bag, with the parameters recorded there')
     p.add_argument('--json', action='store_true', help='print the summary as JSON')
+    p.add_argument('--no-plot', action='store_true',
+                   help='do not draw report.png (about 1 s of a short test); the summary is '
+                        'the same, and `airspring report BAG --plot FILE.png` draws it later')
     _live_options(p)
     p.set_defaults(func=cmd_run)
 

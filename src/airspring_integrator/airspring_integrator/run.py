@@ -508,8 +508,9 @@ def _recorded_abort_reason(bag_path) -> str:
 def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
         quiet: bool = False, extra_env: Optional[dict] = None,
         resume_last_step: Optional[int] = None, live: Optional[tuple] = None,
-        compose: bool = False) -> dict:
-    """Run one test; returns the summary (report.report_bag keys) with 'exit_code'.
+        compose: bool = False, plot: bool = True) -> dict:
+    """Run one test; returns the summary (report.report_bag keys) with 'exit_code'. With
+    `plot` the run directory gets report.png too (the summary is the same without it).
 
     With `params['resume_from']` set (see `resume_parameters`) the new bag starts with the
     committed steps 0..resume_last_step of that bag and the integrator continues after them.
@@ -547,7 +548,7 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
         if not in_run_dir:
             out = _make_run_dir(out)
         return _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env,
-                          resume_last_step, n_steps, reportmod, live, compose)
+                          resume_last_step, n_steps, reportmod, live, compose, plot)
     finally:
         lock.release()
 
@@ -569,7 +570,7 @@ def _make_run_dir(out: pathlib.Path) -> pathlib.Path:
 
 
 def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resume_last_step,
-               n_steps, reportmod, live=None, compose=False) -> dict:
+               n_steps, reportmod, live=None, compose=False, plot=True) -> dict:
     node_args = {}
     if backend == 'replay':
         table = replay_table(bag, out / 'replay_table.csv')
@@ -760,7 +761,8 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
         summary = _partial_summary(bag_path, RunError(f'the recorder wrote no bag at {bag_path}'))
     else:
         try:
-            summary = reportmod.report_bag(bag_path, plot=str(out / 'report.png'))
+            summary = reportmod.report_bag(bag_path,
+                                           plot=str(out / 'report.png') if plot else None)
         except (ValueError, OSError) as exc:
             summary = _partial_summary(bag_path, exc)
         if not reason and summary.get('final_state') == 'ABORTED':
