@@ -115,7 +115,6 @@ def stop_all(procs: Sequence[NodeProcess], grace: float = 3.0) -> list:
     return [p.popen.wait() for p in procs]
 
 
-
 def _held_flock_inodes(locks: pathlib.Path = pathlib.Path('/proc/locks')) -> Optional[set]:
     """(device, inode) of every file some live process holds a flock on; None if unreadable."""
     held = set()

@@ -33,11 +33,16 @@ def state_and_step(data: bytes) -> Tuple[int, int]:
     """(state, step) of a serialized TestStatus: read from its bytes, else deserialized."""
     found = peek(data)
     if found is None:
-        from airspring_msgs.msg import TestStatus
-        from rclpy.serialization import deserialize_message
-        status = deserialize_message(data, TestStatus)
+        status = _deserialized(data)
         found = status.state, status.step
     return found
+
+
+def _deserialized(data: bytes):
+    """The TestStatus itself, for bytes not in the layout read here."""
+    from airspring_msgs.msg import TestStatus
+    from rclpy.serialization import deserialize_message
+    return deserialize_message(data, TestStatus)
 
 
 def stamp_ns(sec: int, nanosec: int) -> int:
@@ -49,7 +54,5 @@ def status_stamp_ns(data: bytes) -> int:
     """The header stamp [ns] of a serialized TestStatus: read from its bytes, else deserialized."""
     if len(data) >= 12 and data[:2] == _CDR_LE:
         return stamp_ns(*_STAMP.unpack_from(data, 4))
-    from airspring_msgs.msg import TestStatus
-    from rclpy.serialization import deserialize_message
-    stamp = deserialize_message(data, TestStatus).header.stamp
+    stamp = _deserialized(data).header.stamp
     return stamp_ns(stamp.sec, stamp.nanosec)

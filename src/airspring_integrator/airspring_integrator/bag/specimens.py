@@ -76,12 +76,12 @@ def specimen_series(path, specimens: Optional[Sequence[str]] = None) -> Specimen
     :param specimens: the specimen names; default: those of the bag's test parameters
         (loop.specimen_names).
     """
+    record = as_record(path)  # read once
     if specimens is None:
-        path = as_record(path)
-        specimens = specimen_names(path.parameters or {})
+        specimens = specimen_names(record.parameters or {})
     specimens = tuple(specimens)
     if specimens == ('',):
-        rec = bag_series(path)
+        rec = bag_series(record)
 
         def col(a):
             return np.asarray(a, dtype=float).reshape(-1, 1)
@@ -89,7 +89,6 @@ def specimen_series(path, specimens: Optional[Sequence[str]] = None) -> Specimen
                               col(rec.stroke), col(rec.force), col(rec.pressure_setpoint),
                               col(rec.pressure), rec.state, rec.parameters, rec.complete,
                               rec.energy_error, rec.tracking_error)
-    record = as_record(path)
     topic = topology.specimen_topic
     tables = {}
     for s in specimens:
@@ -97,8 +96,9 @@ def specimen_series(path, specimens: Optional[Sequence[str]] = None) -> Specimen
             topology.DISPLACEMENT_COMMAND, topology.REACTION, topology.PRESSURE_SETPOINT,
             topology.PRESSURE)}
         if '/' + names[topology.DISPLACEMENT_COMMAND] not in record.topics:
-            raise ValueError(f'bag {record.path} holds no /{names[topology.DISPLACEMENT_COMMAND]}: '
-                             f'it is not a record of specimen {s}')
+            raise ValueError(f'bag {record.path} holds no '
+                             f'/{names[topology.DISPLACEMENT_COMMAND]}: it is not a record of '
+                             f'specimen {s}')
         tables[s] = {name: _by_step(record.topics.get('/' + full, []))
                      for name, full in names.items()}
     state: dict = {}
