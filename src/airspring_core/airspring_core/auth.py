@@ -116,6 +116,39 @@ def canonical_bytes(type_name: str, test_id: str, msg) -> bytes:
     return b''.join(out)
 
 
+_KINDS = {'u64': ('Q', int), 'f64': ('d', float)}  # canonical field kind -> struct code, type
+
+
+class _Layout:
+    """The canonical bytes of one type under one test id as a single `struct` format: the
+    constant parts (type name, test id, field names, length-prefixed) as fixed-size byte
+    strings between the fields' values, so that a message is packed in one call (a command and
+    a set-point are tagged and checked several times a step)."""
+
+    def __init__(self, type_name: str, test_id: str):
+        try:
+            fields = SIGNED_FIELDS[type_name]
+        except KeyError:
+            raise ValueError(f'{type_name} is not a tagged message type') from None
+        head = _text(type_name) + _text(test_id)
+        fmt, self._constants, self._fields = ['>'], [], []
+        for name, kind in fields:
+            if kind not in _KINDS:
+                raise ValueError(f'unknown field kind {kind!r}')
+            text = head + _text(name)
+            head = b''
+            fmt.append(f'{len(text)}s{_KINDS[kind][0]}')
+            self._constants.append(text)
+            self._fields.append((name, _KINDS[kind][1]))
+        self._struct = struct.Struct(''.join(fmt))
+
+    def pack(self, msg) -> bytes:
+        values = []
+        for text, (name, convert) in zip(self._constants, self._fields):
+            values += (text, convert(getattr(msg, name)))
+        return self._struct.pack(*values)
+
+
 def tag_bytes(tag) -> bytes:
     """A message's tag field (bytes, list or numpy uint8 array) as bytes."""
     if isinstance(tag, np.ndarray) and tag.dtype == np.uint8 and tag.ndim == 1:
@@ -132,11 +165,19 @@ class Signer:
     def __init__(self, credentials: Credentials):
         self.test_id = credentials.test_id
         self._secret = credentials.secret
+        self._layouts = {}  # type name -> _Layout under this test's id
+
+    def canonical(self, type_name: str, msg) -> bytes:
+        """`canonical_bytes(type_name, self.test_id, msg)`, packed in one call (`_Layout`)."""
+        layout = self._layouts.get(type_name)
+        if layout is None:
+            layout = self._layouts[type_name] = _Layout(type_name, self.test_id)
+        return layout.pack(msg)
 
     def tag(self, type_name: str, msg) -> bytes:
         """HMAC-SHA256 of `msg`'s canonical bytes under this test's id (32 bytes)."""
         # (hmac.digest: the one-shot form, the same tag as hmac.new(...).digest(), in C)
-        return hmac.digest(self._secret, canonical_bytes(type_name, self.test_id, msg), 'sha256')
+        return hmac.digest(self._secret, self.canonical(type_name, msg), 'sha256')
 
     def sign(self, type_name: str, msg):
         """Set `msg.test_id` and `msg.tag`; returns msg."""

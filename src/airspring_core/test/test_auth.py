@@ -38,6 +38,26 @@ def test_tag_is_hmac_sha256_of_the_documented_encoding(creds):
     assert len(want) == auth.TAG_SIZE
 
 
+def test_the_one_call_packing_is_the_documented_encoding_at_the_edges(creds):
+    # Signer packs the canonical bytes with one precompiled struct per type and test id; the
+    # field-by-field canonical_bytes is the reference, over the edges of each field's range.
+    signer = auth.Signer(creds)
+    edges = (0.0, -0.0, 5e-324, -1.5, 1.7976931348623157e308, math.inf, -math.inf, math.nan)
+    for step in (0, 1, 2**63, 2**64 - 1):
+        for value in edges:
+            msg = SimpleNamespace(step=step, time=value, stroke=-value, pressure_gauge=value)
+            for kind in (CMD, SP):
+                assert signer.canonical(kind, msg) == auth.canonical_bytes(
+                    kind, creds.test_id, msg), (kind, step, value)
+    # The id is part of the packing: another test's signer packs other bytes.
+    other = auth.Signer(auth.Credentials('fedcba9876543210', creds.secret))
+    assert other.canonical(CMD, command()) != signer.canonical(CMD, command())
+    with pytest.raises(ValueError, match='not a tagged message type'):
+        signer.canonical('std_msgs/msg/String', command())
+    with pytest.raises(struct.error):  # a step out of uint64, as canonical_bytes refuses it
+        signer.tag(CMD, command(step=-1))
+
+
 def test_a_signed_message_verifies_and_any_change_breaks_it(creds):
     signer = auth.Signer(creds)
     msg = signer.sign(CMD, command())

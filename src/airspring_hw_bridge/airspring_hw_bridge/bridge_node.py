@@ -36,7 +36,7 @@ from airspring_hw_bridge.drivers import DeviceError, make_driver
 from airspring_core import interlock, topology
 from airspring_core.parameters import HW_PARAMETERS, SAFETY_PARAMETERS
 from airspring_core.step_gate import IGNORED, REPEAT, StepGate
-from airspring_ros import declare, publish_refusal, qos
+from airspring_ros import declare, header_stamp, publish_refusal, qos
 
 DEVICE_TOPIC = '~/device'  # latched JSON: lifecycle state, device, last failure
 
@@ -254,7 +254,7 @@ class BridgeNode(LifecycleNode):
                 self._current = None
                 if msg is not None and not self._stop.is_set():
                     self._answered = (job[0], msg)
-                    msg.header.stamp = self.get_clock().now().to_msg()
+                    msg.header.stamp = header_stamp(self.get_clock())
                     self._out.publish(msg)
 
     def _heartbeat(self) -> None:
@@ -309,13 +309,13 @@ class BridgeNode(LifecycleNode):
                                                                else 0),
                            limit='device', value=math.nan, threshold=math.nan,
                            action=LimitEvent.ACTION_ABORT, reason=reason)
-        event.header.stamp = self.get_clock().now().to_msg()
+        event.header.stamp = header_stamp(self.get_clock())
         self._limit_pub.publish(event)
         status = TestStatus(state=TestStatus.STATE_ABORTED, reason=reason,
                             ignored_messages=self.ignored)
         if answered is not None:
             status.step = answered[0]
-        status.header.stamp = self.get_clock().now().to_msg()
+        status.header.stamp = header_stamp(self.get_clock())
         self._status_pub.publish(status)
         self._announce('failed', reason)
         self._deactivate_requested = True

@@ -30,7 +30,7 @@ from airspring_core import loop
 from airspring_integrator import config
 from airspring_integrator.status_bytes import stamp_ns, state_and_step
 from airspring_core import topology
-from airspring_ros import declare, qos, run_node
+from airspring_ros import declare, header_stamp, qos, run_node
 
 SOFTWARE_VERSION = '0.1.0'
 # [s] the longest the node waits at the end for its final status to be committed by the recorder
@@ -238,7 +238,7 @@ class IntegratorNode(Node):
         their stamp. A specimen gets both again even when one of its answers is in: its
         simulated bellows answers the stroke only with the pressure of the same step, which it
         may have missed (a node that joined late, or restarted)."""
-        stamp = self.get_clock().now().to_msg()
+        stamp = header_stamp(self.get_clock())
         which = range(len(self._specimens)) if missing is None else [j for j, _, _ in missing]
         for j in which:
             sp = PressureSetpoint(step=cmd.step, pressure_gauge=cmd.pressures_gauge[j])
@@ -272,7 +272,7 @@ class IntegratorNode(Node):
             msg.step, msg.time, msg.stroke, msg.force = last.step, last.time, last.stroke, \
                 last.force
             msg.energy_error, msg.tracking_error = last.energy_error, last.tracking_error
-        msg.header.stamp = stamp if stamp is not None else self.get_clock().now().to_msg()
+        msg.header.stamp = stamp if stamp is not None else header_stamp(self.get_clock())
         self._status_pub.publish(msg)
         if msg.state in (TestStatus.STATE_DONE, TestStatus.STATE_ABORTED):
             self._finals.published(stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec))
@@ -285,7 +285,7 @@ class IntegratorNode(Node):
                          threshold=float(trip.threshold),
                          action=LimitEvent.ACTION_HOLD if trip.hold else LimitEvent.ACTION_ABORT,
                          reason=trip.reason)
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = header_stamp(self.get_clock())
         self._limit_pub.publish(msg)
         self.get_logger().error(trip.reason)
 

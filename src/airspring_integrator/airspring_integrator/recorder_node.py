@@ -21,7 +21,6 @@ everything, and nothing that reads a command topic (report, replay, resume) ever
 import importlib
 import json
 import sqlite3
-import time
 
 from airspring_core import auth
 from rcl_interfaces.msg import ParameterDescriptor
@@ -37,7 +36,7 @@ from airspring_core import topology
 from airspring_core.topology import (DISPLACEMENT_COMMAND, EXIT_ABORTED, PRESSURE_SETPOINT,
                                      RECORDER_COMMITTED, RECORDER_FINAL, RECORDER_MATCHED, STATUS,
                                      TEST_PARAMETERS)
-from airspring_ros import qos, run_node
+from airspring_ros import now_ns, qos, run_node
 
 PARAMETERS_QOS = qos(topology.PARAMETERS_QOS)
 LATCHED_QOS = qos(topology.LATCHED_QOS)  # the last 10 kept for a late reader
@@ -237,9 +236,7 @@ class Recorder(Node):
     def _now_ns(self) -> int:
         """The receive time [ns]: the node's ROS clock, which is the system clock unless
         simulated time is on (then the clock's own reading)."""
-        if self._clock.ros_time_is_active:
-            return self._clock.now().nanoseconds
-        return time.time_ns()  # the same clock (CLOCK_REALTIME) as rcl's system time
+        return now_ns(self._clock)
 
     def _write_failed(self, exc: BaseException) -> None:
         """Stop recording and stop the test, with the cause on one line."""

@@ -26,6 +26,7 @@ from airspring_core.states import TestState
 from airspring_integrator import config
 from airspring_integrator.isolation import claim_domain
 from airspring_integrator.processes import NodeProcess, clean_fastdds_shm, stop_all
+from airspring_integrator.status_bytes import state_and_step, status_stamp_ns
 
 # backend -> nodes started next to the integrator: (package, executable, node name)
 BACKENDS = topology.BACKENDS
@@ -262,12 +263,20 @@ def _events_executor(context):
     return EventsExecutor(context=context)
 
 
+# [s] `airspring run`'s monitor hands a status to its progress line at most this often (and on
+# every change of state); the line itself shows one at most every 0.5 s.
+PROGRESS_PERIOD = 0.1
+# [s] how often `airspring run` looks for a node process that has exited while a test runs
+PROCESS_CHECK_PERIOD = 0.05
+
+
 class _Monitor:
     """An rclpy node in this process: watches status, calls abort on Ctrl-C."""
 
     def __init__(self, progress: Callable[[object], None]):
         import rclpy
         from airspring_msgs.msg import TestStatus
+        from rclpy.serialization import deserialize_message
         from std_srvs.srv import Trigger
 
         from airspring_core import topology
@@ -281,22 +290,40 @@ class _Monitor:
         # executor rebuilt its wait set for each one (most of this process's CPU per step).
         self.executor = _events_executor(self.context)
         self.executor.add_node(self.node)
-        self.last = None
+        self._last = None  # the integrator's last status, as it came (CDR bytes)...
+        self._last_msg = None  # ...and deserialized, once asked for
+        self._shown = (None, -float('inf'))  # (state, time) of the last status shown
         self._progress = progress
+        # Raw: a status comes every step; its state and stamp are read from the bytes, and it
+        # is deserialized only to be shown (a change of state, at most every PROGRESS_PERIOD)
+        # or when asked for (`last`).
         self.node.create_subscription(TestStatus, topology.STATUS, self._on_status,
-                                      qos(topology.STATUS_QOS))
+                                      qos(topology.STATUS_QOS), raw=True)
         self._abort = self.node.create_client(Trigger, 'abort_test')
         self._status_pub = None
         self.abort_sent_at = None
         self._abort_reason = None  # the cause of abort_with, re-sent until followed
         self._abort_published_at = 0.0
         self._trigger = Trigger
+        self._status_type = TestStatus
+        self._deserialize = deserialize_message
 
-    def _on_status(self, msg) -> None:
-        if msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0:
+    def _on_status(self, data: bytes) -> None:
+        if status_stamp_ns(data) == 0:
             return  # not the integrator's (a recorder's or this monitor's abort request)
-        self.last = msg
-        self._progress(msg)
+        self._last, self._last_msg = data, None
+        state = state_and_step(data)[0]
+        now = time.monotonic()
+        if state != self._shown[0] or now - self._shown[1] >= PROGRESS_PERIOD:
+            self._shown = (state, now)
+            self._progress(self.last)
+
+    @property
+    def last(self):
+        """The integrator's last status (a TestStatus), or None before the first."""
+        if self._last_msg is None and self._last is not None:
+            self._last_msg = self._deserialize(self._last, self._status_type)
+        return self._last_msg
 
     def abort_with(self, reason: str) -> None:
         """Abort the test for a cause that is not the operator's: an ABORTED status naming it,
@@ -663,11 +690,15 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
             waited = names + ['live'] * (live is not None)
             integrator = start(*integrator_exe, '-p', f'wait_for_nodes:={",".join(waited)}',
                                *(recorder_args if record_in_process else ()))
+            checked = -float('inf')
             while integrator.poll() is None:
                 monitor.spin(0.1)
                 _raise_if_interrupted()
-                if monitor.abort_sent_at is not None and \
-                        time.monotonic() - monitor.abort_sent_at > 10.0:
+                now = time.monotonic()
+                if now - checked < PROCESS_CHECK_PERIOD:
+                    continue  # a status every step wakes this loop: the rest needs no more
+                checked = now
+                if monitor.abort_sent_at is not None and now - monitor.abort_sent_at > 10.0:
                     integrator.stop()  # it did not follow the abort request: stop it
                 for i, p in enumerate(procs):
                     if p is integrator or p.poll() is None:

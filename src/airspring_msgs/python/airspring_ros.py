@@ -9,7 +9,8 @@ dependency the wrong way): callers pass the spec in.
 * :func:`spin`, :func:`run_node`, :func:`run_nodes`, :class:`NodeExit` -- the standard node main
   (one node per process, or several in one process on one executor);
 * :func:`load_component`, :class:`LocalDelivery` -- a node class named 'module:Class', and the
-  in-process delivery of chosen topics between the nodes of one process.
+  in-process delivery of chosen topics between the nodes of one process;
+* :func:`now_ns`, :func:`header_stamp` -- a node's clock now, as ns and as a header stamp, cheaply.
 """
 import functools
 import importlib
@@ -19,6 +20,7 @@ from collections import deque
 from typing import Callable, Dict, Iterable, List, Optional, Sequence
 
 import rclpy
+from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -171,13 +173,28 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args=None,
     return code
 
 
+def now_ns(clock) -> int:
+    """The reading [ns] of `clock` (a node's ROS clock): `time.time_ns()` unless simulated time
+    is on, the same clock (CLOCK_REALTIME) as rcl's system time without building an rclpy Time
+    (a stamp per message, several messages a step); with simulated time, the clock's own."""
+    if clock.ros_time_is_active:
+        return clock.now().nanoseconds
+    return time.time_ns()
+
+
+def header_stamp(clock):
+    """`now_ns(clock)` as a builtin_interfaces/Time, for a message's header."""
+    sec, nanosec = divmod(now_ns(clock), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
 def publish_refusal(node, publisher, refusal) -> None:
     """Publish an interlock refusal (airspring_core.interlock.Refusal) as a LimitEvent and log
     it; the integrator holds or aborts by its action."""
     from airspring_msgs.msg import LimitEvent
 
     msg = LimitEvent(**refusal.event_fields())
-    msg.header.stamp = node.get_clock().now().to_msg()
+    msg.header.stamp = header_stamp(node.get_clock())
     publisher.publish(msg)
     node.get_logger().warn(f'{refusal.reason} ({refusal.rejected_messages} refused so far)')
 

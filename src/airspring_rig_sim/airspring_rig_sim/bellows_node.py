@@ -28,7 +28,7 @@ from airspring_core.specimens.gas import GasSpecimen
 from airspring_core.parameters import (GAS_PARAMETERS, REGULATOR_PARAMETERS, RIG_PARAMETERS, SPRING_PARAMETERS,
                                        check_gas, pick, valve_arguments)
 from airspring_core.step_gate import IGNORED, NEW, REPEAT, StepGate
-from airspring_ros import run_node
+from airspring_ros import header_stamp, run_node
 from airspring_rig_sim.lifecycle import SimLifecycleNode
 
 
@@ -127,7 +127,7 @@ class BellowsNode(SimLifecycleNode):
             self.get_logger().error(f'step {step}: no force: {exc}')
             return
         out = ReactionMeasurement(step=step, stroke=stroke, force=force)
-        out.header.stamp = self.get_clock().now().to_msg()
+        out.header.stamp = header_stamp(self.get_clock())
         self._last = out
         self._pub.publish(out)
 
@@ -158,7 +158,7 @@ class BellowsNode(SimLifecycleNode):
 
     def _publish_gas(self, step: int, pressure_gauge: float, settled: bool, stroke: float,
                      force: float) -> None:
-        stamp = self.get_clock().now().to_msg()
+        stamp = header_stamp(self.get_clock())
         pressure = PressureMeasurement(step=step, pressure_gauge=pressure_gauge,
                                        settled=settled)
         pressure.header.stamp = stamp

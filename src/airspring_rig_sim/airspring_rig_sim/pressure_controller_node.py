@@ -24,7 +24,7 @@ from airspring_core.parameters import (GAS_PARAMETERS, REGULATOR_PARAMETERS, RIG
                                        SAFETY_PARAMETERS, SPRING_PARAMETERS, check_gas, pick)
 from airspring_core.rig.regulator import FirstOrderRegulator
 from airspring_core.step_gate import IGNORED, REPEAT, StepGate
-from airspring_ros import publish_refusal, run_node
+from airspring_ros import header_stamp, publish_refusal, run_node
 from airspring_rig_sim.lifecycle import SimLifecycleNode
 
 
@@ -116,7 +116,7 @@ class PressureControllerNode(SimLifecycleNode):
         self._publish(out)
 
     def _publish(self, out: PressureMeasurement) -> None:
-        out.header.stamp = self.get_clock().now().to_msg()
+        out.header.stamp = header_stamp(self.get_clock())
         self._pub.publish(out)
 
 

@@ -13,7 +13,7 @@ from airspring_core import topology
 from airspring_core.parameters import Param
 from airspring_core.rig.rig_model import RecordedSpecimen
 from airspring_core.step_gate import IGNORED, StepGate
-from airspring_ros import declare, qos, run_node
+from airspring_ros import declare, header_stamp, qos, run_node
 
 PARAMETERS = (
     Param('replay_table', '', '', 'CSV with columns stroke_m, force_N, pressure_gauge_Pa'),
@@ -55,7 +55,7 @@ class ReplayRigNode(Node):
             return
         self._strokes = {msg.step: msg.stroke}
         out = ReactionMeasurement(step=msg.step, stroke=msg.stroke, force=force)
-        out.header.stamp = self.get_clock().now().to_msg()
+        out.header.stamp = header_stamp(self.get_clock())
         self._reaction.publish(out)
         if self._setpoint_step == msg.step:
             self._answer_pressure(msg.step)
@@ -73,7 +73,7 @@ class ReplayRigNode(Node):
     def _answer_pressure(self, step: int) -> None:
         p = self._specimen.pressure_gauge(self._strokes[step])
         out = PressureMeasurement(step=step, pressure_gauge=p, settled=True)
-        out.header.stamp = self.get_clock().now().to_msg()
+        out.header.stamp = header_stamp(self.get_clock())
         self._pressure.publish(out)
 
 

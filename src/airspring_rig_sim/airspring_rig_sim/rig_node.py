@@ -21,7 +21,7 @@ from airspring_core import topology
 from airspring_core.parameters import RIG_PARAMETERS, SAFETY_PARAMETERS
 from airspring_core.rig.rig_model import Actuator, Sensor
 from airspring_core.step_gate import IGNORED, REPEAT, StepGate
-from airspring_ros import publish_refusal, run_node
+from airspring_ros import header_stamp, publish_refusal, run_node
 from airspring_rig_sim.lifecycle import SimLifecycleNode
 
 
@@ -80,7 +80,7 @@ class RigNode(SimLifecycleNode):
             return
         hold = self._actuator.move(msg.stroke)
         out = DisplacementCommand(step=msg.step, time=msg.time, stroke=hold.stroke)
-        out.header.stamp = self.get_clock().now().to_msg()
+        out.header.stamp = header_stamp(self.get_clock())
         self._pending = (msg.step, out, hold.move_time * self._time_scale + self._delay)
         self._to_specimen.publish(out)
 
@@ -109,7 +109,7 @@ class RigNode(SimLifecycleNode):
             self.one_shot(delay, lambda: self._publish(out))
 
     def _publish(self, out) -> None:
-        out.header.stamp = self.get_clock().now().to_msg()
+        out.header.stamp = header_stamp(self.get_clock())
         self._reaction.publish(out)
 
 
