@@ -37,3 +37,51 @@ def test_an_abort_fired_before_the_integrator_starts_still_ends_the_test(tmp_pat
     assert final and final[-1].state == TestState.ABORTED
     assert final[-1].reason == ('aborted by another node: airspring run: pressure_controller: '
                                 'exit code 2')
+
+
+def test_the_integrator_follows_abort_requests_and_does_not_take_its_own_statuses(tmp_path):
+    # topology.ABORT_REQUEST: the integrator subscribes to it, not to the status topic (where
+    # each of its own statuses would come back every step); an ABORTED on the status topic is
+    # only a status, a request on ABORT_REQUEST ends the test.
+    from airspring_msgs.msg import TestStatus
+
+    from airspring_core import topology
+    from airspring_ros import qos
+    from rostest import ros_node, spin_until
+
+    case = tmp_path / 'case.yaml'
+    config.write_case(config.test_parameters('paper-step-10kN',
+                                             extra={'wait_for_nodes': 'rig'}), case)
+    with ros_node('abort_probe') as (node, executor), \
+            open(tmp_path / 'integrator.log', 'w') as log:
+        statuses = []
+        node.create_subscription(TestStatus, topology.STATUS, statuses.append,
+                                 qos(topology.STATUS_QOS))
+        status_pub = node.create_publisher(TestStatus, topology.STATUS, qos(topology.STATUS_QOS))
+        request_pub = node.create_publisher(TestStatus, topology.ABORT_REQUEST,
+                                            qos(topology.LATCHED_QOS))
+        integrator = NodeProcess('airspring_integrator', 'integrator',
+                                 ros_args=['--params-file', str(case)], log=log)
+        try:
+            def readers(topic):
+                return sorted(i.node_name for i in node.get_subscriptions_info_by_topic(topic))
+            assert spin_until(executor, lambda: 'integrator' in readers('/abort_request'), 30)
+            assert spin_until(executor, lambda: statuses, 30)  # its IDLE heartbeat
+            assert 'integrator' not in readers('/status'), readers('/status')
+            assert readers('/status') == ['abort_probe']
+            status_pub.publish(TestStatus(state=TestStatus.STATE_ABORTED, reason='a status'))
+            n = len(statuses)
+            # the probe's ABORTED and two heartbeats (one a second) later it is still IDLE
+            assert spin_until(executor, lambda: len(statuses) >= n + 3, 10)
+            assert integrator.poll() is None
+            assert [s.state for s in statuses if s.header.stamp.sec != 0][-1] == \
+                TestStatus.STATE_IDLE
+            request_pub.publish(TestStatus(state=TestStatus.STATE_ABORTED, reason='a request'))
+            assert spin_until(executor, lambda: integrator.poll() is not None, 30)
+            assert integrator.wait(timeout=10) == 1
+        finally:
+            if integrator.poll() is None:
+                integrator.stop()
+    own = [s for s in statuses if s.header.stamp.sec != 0]
+    assert own[-1].state == TestStatus.STATE_ABORTED
+    assert own[-1].reason == 'aborted by another node: a request'

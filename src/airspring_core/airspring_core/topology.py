@@ -24,6 +24,13 @@ RECORDER_MATCHED = 'recorder/matched'
 # recorded): the integrator sends step n + 2 only once step n is committed, so a recorder that
 # cannot write holds the test within one step.
 RECORDER_COMMITTED = 'recorder/committed'
+# An abort request of a node of the test other than the integrator (`airspring run`'s monitor, a
+# recorder that cannot write): a TestStatus ABORTED with the reason, which the integrator follows
+# ("aborted by another node: <reason>"). Latched (LATCHED_QOS), so an integrator that starts
+# later still gets it; the same status also goes on STATUS, for the record. (The integrator does
+# not watch STATUS itself: it would take each of its own statuses back, one delivery a step.
+# A hardware bridge's device failure reaches it as the bridge's LimitEvent.)
+ABORT_REQUEST = 'abort_request'
 # The header stamp [ns] of each final status (DONE or ABORTED, whoever published it) once the
 # recorder has committed it (std_msgs/Int64, not recorded): the integrator ends once its own last
 # final status is in the bag. (Waiting for DDS acknowledgements instead costs about 3 s at the

@@ -22,13 +22,12 @@ from airspring_msgs.msg import (DisplacementCommand, LimitEvent, PressureMeasure
                                 PressureSetpoint, ReactionMeasurement, TestStatus)
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from std_msgs.msg import Int64, String
 from std_srvs.srv import Trigger
 
 from airspring_core import loop
 from airspring_integrator import config
-from airspring_integrator.status_bytes import stamp_ns, state_and_step
+from airspring_integrator.status_bytes import stamp_ns
 from airspring_core import topology
 from airspring_ros import declare, header_stamp, qos, run_node
 
@@ -135,10 +134,9 @@ class IntegratorNode(Node):
         self.create_service(Trigger, 'pause_test', self._srv_pause)
         self.create_service(Trigger, 'resume_test', self._srv_resume)
         self.create_service(Trigger, 'abort_test', self._srv_abort)
-        # Raw: every status of this node comes back here too, once per step; only an ABORTED
-        # one is deserialized (status_bytes reads the state from the bytes).
-        self.create_subscription(TestStatus, topology.STATUS, self._on_foreign_status,
-                                 qos(topology.STATUS_QOS), raw=True)
+        # The other nodes' abort requests (not STATUS: each status of this node would come back)
+        self.create_subscription(TestStatus, topology.ABORT_REQUEST, self._on_abort_request,
+                                 qos(topology.LATCHED_QOS))
         self._timer = self.create_timer(0.05, self._tick)
         self._publish_status()
 
@@ -172,11 +170,10 @@ class IntegratorNode(Node):
                    for s, r, p in zip(self._specimens, self._reaction_subs,
                                       self._pressure_subs))
 
-    def _on_foreign_status(self, data: bytes) -> None:
-        # An abort published by any other node of the test stops this one too.
-        if state_and_step(data)[0] == TestStatus.STATE_ABORTED and \
+    def _on_abort_request(self, msg: TestStatus) -> None:
+        # An abort requested by another node of the test (topology.ABORT_REQUEST) stops it.
+        if msg.state == TestStatus.STATE_ABORTED and \
                 self.loop.state not in (loop.ABORTED, loop.DONE):
-            msg = deserialize_message(data, TestStatus)
             self.loop.abort(f'aborted by another node: {msg.reason}')
             self._after(None)
 

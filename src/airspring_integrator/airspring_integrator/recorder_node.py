@@ -12,7 +12,8 @@ also goes into the bag's custom_data. With parameter `specimens` (a vehicle's co
 one bag holds every specimen.
 
 A write or commit that fails (disk full, read-only, removed) stops the test: the recorder
-publishes an ABORTED status naming the cause, stops committing, and exits with code 1.
+publishes an abort request naming the cause (topology.ABORT_REQUEST, and the same ABORTED status
+on the status topic), stops committing, and exits with code 1.
 With `auth_file` set the recorder verifies each command's and set-point's test id and tag
 (airspring_core.auth) and records one that fails under `<topic>_rejected` instead: the bag holds
 everything, and nothing that reads a command topic (report, replay, resume) ever uses it.
@@ -140,6 +141,7 @@ class Recorder(Node):
         self._committed_pub = self.create_publisher(Int64, RECORDER_COMMITTED, PARAMETERS_QOS)
         self._final_pub = self.create_publisher(Int64, RECORDER_FINAL, LATCHED_QOS)
         self._status_pub = self.create_publisher(TestStatus, STATUS, STATUS_QOS)
+        self._abort_pub = self.create_publisher(TestStatus, topology.ABORT_REQUEST, LATCHED_QOS)
         self._subscriptions_by_topic = {}
         self._echoes = {}  # topic -> {echo_key: count} of own publications DDS brings back
         for name, type_name, qos in self._topics:
@@ -244,7 +246,9 @@ class Recorder(Node):
         self.failed = f'recorder: cannot write bag {self.writer.path}: {text}'
         self.get_logger().error(self.failed)
         self.exit_code = EXIT_ABORTED
-        self._status_pub.publish(TestStatus(state=TestStatus.STATE_ABORTED, reason=self.failed))
+        msg = TestStatus(state=TestStatus.STATE_ABORTED, reason=self.failed)
+        self._abort_pub.publish(msg)  # the integrator follows it
+        self._status_pub.publish(msg)  # for whoever watches the status (the bag takes no more)
 
     def _store_parameters(self, data: bytes) -> None:
         text = deserialize_message(data, String).data

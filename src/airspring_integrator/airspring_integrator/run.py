@@ -301,6 +301,7 @@ class _Monitor:
                                       qos(topology.STATUS_QOS), raw=True)
         self._abort = self.node.create_client(Trigger, 'abort_test')
         self._status_pub = None
+        self._request_pub = None
         self.abort_sent_at = None
         self._abort_reason = None  # the cause of abort_with, re-sent until followed
         self._abort_published_at = 0.0
@@ -326,17 +327,20 @@ class _Monitor:
         return self._last_msg
 
     def abort_with(self, reason: str) -> None:
-        """Abort the test for a cause that is not the operator's: an ABORTED status naming it,
-        which the integrator follows ("aborted by another node: airspring run: ...").
+        """Abort the test for a cause that is not the operator's: an abort request naming it
+        (topology.ABORT_REQUEST), which the integrator follows ("aborted by another node:
+        airspring run: ..."), and the same ABORTED status on the status topic, for the record.
 
-        The status topic keeps no history, so an integrator that is not up yet would miss it:
-        until the integrator reports ABORTED, `spin` publishes it again every 0.5 s (the first
-        cause is the one kept)."""
+        The request is latched, so an integrator that is not up yet gets it once it starts; the
+        status topic keeps no history: until the integrator reports ABORTED, `spin` publishes
+        both again every 0.5 s (the first cause is the one kept)."""
         from airspring_msgs.msg import TestStatus
         if self._status_pub is None:
             from airspring_ros import qos
             self._status_pub = self.node.create_publisher(TestStatus, topology.STATUS,
                                                           qos(topology.STATUS_QOS))
+            self._request_pub = self.node.create_publisher(TestStatus, topology.ABORT_REQUEST,
+                                                           qos(topology.LATCHED_QOS))
             deadline = time.monotonic() + 2.0
             while self._status_pub.get_subscription_count() == 0 and \
                     time.monotonic() < deadline:
@@ -351,8 +355,9 @@ class _Monitor:
 
     def _publish_abort(self) -> None:
         from airspring_msgs.msg import TestStatus
-        self._status_pub.publish(TestStatus(state=TestStatus.STATE_ABORTED,
-                                            reason=self._abort_reason))
+        msg = TestStatus(state=TestStatus.STATE_ABORTED, reason=self._abort_reason)
+        self._request_pub.publish(msg)
+        self._status_pub.publish(msg)
         self._abort_published_at = time.monotonic()
 
     def spin(self, seconds: float) -> None:

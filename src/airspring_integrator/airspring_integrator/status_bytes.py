@@ -1,5 +1,5 @@
 """The state, step and stamp of a serialized TestStatus, read from its CDR bytes without building
-the message (the recorder and the integrator's abort watch take every step's status).
+the message (the recorder and `airspring run`'s monitor take every step's status).
 
 TestStatus starts with std_msgs/Header (stamp: int32 sec, uint32 nanosec; string frame_id:
 uint32 length with its NUL, then the characters), then uint8 state, then uint64 step aligned

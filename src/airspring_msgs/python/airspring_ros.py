@@ -276,7 +276,7 @@ class LocalDelivery:
                     removed.append((topic, sub))
                     node.destroy_subscription(sub)
                     continue
-                kept[topic] = kept.get(topic, 0) + 1  # (e.g. the integrator's status watch)
+                kept[topic] = kept.get(topic, 0) + 1  # (a node here that reads it from DDS)
                 if any(node is r for r in recorders):
                     records.setdefault(topic, []).append(node.local_callback(sub))
         self.publishers = 0
