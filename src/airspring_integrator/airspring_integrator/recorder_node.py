@@ -26,10 +26,11 @@ import sqlite3
 from airspring_core import auth
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
 from airspring_msgs.msg import TestStatus
 from std_msgs.msg import Int64, String
 
+from airspring_integrator import cdr
 from airspring_integrator.bag import (KEY_SOFTWARE_VERSION, KEY_TEST_PARAMETERS, STORAGES,
                                       BagWriter, copy_committed)
 from airspring_integrator.status_bytes import state_and_step, status_stamp_ns
@@ -219,9 +220,10 @@ class Recorder(Node):
         `MAX_ECHOES` are awaited per topic)."""
         callback = sub.callback
         echoes = self._echoes.setdefault(sub.topic_name, {})
+        serialize = cdr.serializer(sub.msg_type)  # the same bytes as rclpy's, faster
 
         def record(msg, to_dds: bool = False) -> None:
-            data = serialize_message(msg)
+            data = serialize(msg)
             if to_dds:
                 key = echo_key(data)
                 echoes[key] = echoes.get(key, 0) + 1

@@ -1,0 +1,119 @@
+"""The CDR bytes of a flat message in one `struct.pack`, for the recorder of a composed process
+(it serializes every message the process publishes, several a step).
+
+Plain CDR, little-endian (encapsulation 00 01 00 00), as rmw_fastrtps writes it: each primitive
+aligned to its size from the start of the payload, a string as uint32 length (its NUL included),
+its UTF-8 bytes and the NUL, a fixed uint8 array as its bytes. The padding bytes are zeros (rclpy's
+serialization leaves them as they were; no reader looks at them). A message type of
+std_msgs/Header, primitives, strings and fixed uint8 arrays only is "flat"; `encoder(cls)` gives
+None for any other, and `serialize` then uses rclpy's serialization. The struct of a message is
+compiled once per tuple of its strings' lengths (a few per topic: a test's id and frame ids
+do not change, a status's reason rarely).
+"""
+
+import re
+import struct
+from typing import Callable, Dict, Optional
+
+ENCAPSULATION = b'\x00\x01\x00\x00'  # plain CDR, little-endian
+# rosidl field type -> (struct code, size = alignment)
+PRIMITIVES = {'boolean': ('?', 1), 'octet': ('B', 1), 'uint8': ('B', 1), 'int8': ('b', 1),
+              'uint16': ('H', 2), 'int16': ('h', 2), 'uint32': ('I', 4), 'int32': ('i', 4),
+              'uint64': ('Q', 8), 'int64': ('q', 8), 'float': ('f', 4), 'double': ('d', 8)}
+_BYTES = re.compile(r'(?:uint8|octet)\[(\d+)\]')
+MAX_LAYOUTS = 64  # compiled structs kept per type (string lengths seen)
+
+
+class Encoder:
+    """`encode(msg)`: the CDR bytes of a message of one flat type (see the module)."""
+
+    def __init__(self, fields: Dict[str, str]):
+        """`fields`: name -> rosidl type, in order (`cls.get_fields_and_field_types()`);
+        ValueError for a type that is not flat."""
+        self._fields = []
+        for name, kind in fields.items():
+            if kind == 'std_msgs/Header' or kind in PRIMITIVES or kind == 'string':
+                self._fields.append((name, kind))
+                continue
+            match = _BYTES.fullmatch(kind)
+            if match is None:
+                raise ValueError(f'field {name} of type {kind} is not flat')
+            self._fields.append((name, int(match.group(1))))
+        self._layouts: Dict[tuple, struct.Struct] = {}
+
+    def encode(self, msg) -> bytes:
+        values = [ENCAPSULATION]
+        lengths = []
+        for name, kind in self._fields:
+            value = getattr(msg, name)
+            if kind == 'std_msgs/Header':
+                text = value.frame_id.encode('utf-8')
+                lengths.append(len(text))
+                values += (value.stamp.sec, value.stamp.nanosec, len(text) + 1, text)
+            elif kind == 'string':
+                text = value.encode('utf-8')
+                lengths.append(len(text))
+                values += (len(text) + 1, text)
+            elif isinstance(kind, int):
+                data = value.tobytes() if hasattr(value, 'tobytes') else bytes(value)
+                if len(data) != kind:  # (rclpy refuses it too)
+                    raise ValueError(f'field {name} holds {len(data)} bytes, not {kind}')
+                values.append(data)
+            else:
+                values.append(value)
+        key = tuple(lengths)
+        layout = self._layouts.get(key)
+        if layout is None:
+            layout = self._compile(key)
+            if len(self._layouts) < MAX_LAYOUTS:
+                self._layouts[key] = layout
+        return layout.pack(*values)
+
+    def _compile(self, lengths: tuple) -> struct.Struct:
+        fmt = ['<4s']
+        at = 0  # offset in the payload (after the encapsulation)
+        texts = iter(lengths)
+
+        def put(code: str, size: int, align: int) -> None:
+            nonlocal at
+            pad = -at % align
+            fmt.append('x' * pad + code)
+            at += pad + size
+
+        for _, kind in self._fields:
+            if kind == 'std_msgs/Header':
+                put('i', 4, 4)
+                put('I', 4, 4)
+                kind = 'string'
+            if kind == 'string':
+                n = next(texts) + 1
+                put('I', 4, 4)
+                put(f'{n}s', n, 1)  # (struct pads the bytes with the NUL)
+            elif isinstance(kind, int):
+                put(f'{kind}s', kind, 1)
+            else:
+                code, size = PRIMITIVES[kind]
+                put(code, size, size)
+        return struct.Struct(''.join(fmt))
+
+
+_ENCODERS: Dict[type, Optional[Encoder]] = {}
+
+
+def encoder(cls) -> Optional[Encoder]:
+    """The Encoder of message class `cls` (an rclpy message), None if it is not flat."""
+    if cls not in _ENCODERS:
+        try:
+            _ENCODERS[cls] = Encoder(cls.get_fields_and_field_types())
+        except ValueError:
+            _ENCODERS[cls] = None
+    return _ENCODERS[cls]
+
+
+def serializer(cls) -> Callable[[object], bytes]:
+    """The fastest serialization of messages of class `cls`: its Encoder, else rclpy's."""
+    enc = encoder(cls)
+    if enc is not None:
+        return enc.encode
+    from rclpy.serialization import serialize_message
+    return serialize_message
