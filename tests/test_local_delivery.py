@@ -74,3 +74,37 @@ def test_local_publications_are_recorded_once_and_reach_dds_only_for_an_outside_
         executor.shutdown()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def test_a_drain_that_never_empties_returns_within_its_budget_in_publication_order():
+    # A lockstep pair that answers every message at once never leaves the queue empty: a drain
+    # still returns after BUDGET s (then the executor's timers, services and DDS get their
+    # turn), and the next drain goes on where it stopped, in publication order.
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        a, b = Node('ping', context=context), Node('pong', context=context)
+        to_b = a.create_publisher(DisplacementCommand, 'ping', QOS)
+        to_a = b.create_publisher(DisplacementCommand, 'pong', QOS)
+        seen = []
+
+        def answer(pub):
+            def callback(msg):
+                seen.append(int(msg.step))
+                pub.publish(DisplacementCommand(step=msg.step + 1))
+            return callback
+        b.create_subscription(DisplacementCommand, 'ping', answer(to_a), QOS)
+        a.create_subscription(DisplacementCommand, 'pong', answer(to_b), QOS)
+        local = airspring_ros.LocalDelivery([a, b], ('ping', 'pong'))
+        to_b.publish(DisplacementCommand(step=0))
+        t0 = time.monotonic()
+        local.drain()
+        took = time.monotonic() - t0
+        budget = airspring_ros.LocalDelivery.BUDGET
+        assert local.pending and budget <= took < budget + 0.05
+        first = len(seen)
+        assert first > 10 and seen == list(range(first))
+        local.drain()
+        assert len(seen) > first and seen == list(range(len(seen)))
+    finally:
+        rclpy.try_shutdown(context=context)

@@ -235,15 +235,17 @@ class LocalDelivery:
     Delivery to the local subscribers is in publication order and after the publishing
     callback has returned, as DDS delivers: a publication queues the local callbacks, and
     `spin` runs them (`drain`) after each executor callback; what they publish is queued
-    behind and delivered in the same drain, up to `BATCH` callbacks, then the executor runs its
-    other work (timers, services, DDS messages) before the next batch. (rclpy 7.1.6's events
-    executor supports no guard condition that could wake it for this.) A local subscriber
+    behind and delivered in the same drain, for up to `BUDGET` seconds, then the executor runs
+    its other work (timers, services, DDS messages) before the next drain. (rclpy 7.1.6's
+    events executor supports no guard condition that could wake it for this; and one
+    `spin_once` costs about 60 us of CPU even with nothing to do, so a drain spans many steps
+    of a lockstep loop that never leaves the queue empty.) A local subscriber
     receives the published object itself: it must not keep it past its callback, and a
     publisher must not change it after publishing until its local callbacks have run (a
     recorder has its bytes already).
     """
 
-    BATCH = 64
+    BUDGET = 0.01  # [s] the longest a drain runs before the executor's other work
 
     def __init__(self, nodes: Sequence[Node], topics: Iterable[str],
                  recorders: Sequence[Node] = (), thin: Optional[Dict[str, Callable]] = None):
@@ -320,17 +322,18 @@ class LocalDelivery:
         return bool(self._queue)
 
     def drain(self) -> None:
-        """Run up to `BATCH` queued local callbacks, in publication order (`spin` calls it
-        after each executor callback)."""
+        """Run the queued local callbacks, in publication order, for up to `BUDGET` s (`spin`
+        calls it after each executor callback)."""
         if self._draining:
             return
         self._draining = True
         try:
-            for _ in range(self.BATCH):
-                if not self._queue:
-                    break
+            deadline = time.monotonic() + self.BUDGET
+            while self._queue:
                 cb, m = self._queue.popleft()
                 cb(m)
+                if time.monotonic() >= deadline:
+                    break
         finally:
             self._draining = False
 
