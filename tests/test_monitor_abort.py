@@ -85,3 +85,31 @@ def test_the_integrator_follows_abort_requests_and_does_not_take_its_own_statuse
     own = [s for s in statuses if s.header.stamp.sec != 0]
     assert own[-1].state == TestStatus.STATE_ABORTED
     assert own[-1].reason == 'aborted by another node: a request'
+
+
+def test_one_abort_request_published_before_the_integrator_starts_ends_its_test(tmp_path):
+    # The request is latched: published once, before the integrator exists, and never again,
+    # it still reaches the integrator when it starts (the monitor's re-sending is not needed).
+    from airspring_msgs.msg import TestStatus
+
+    from airspring_core import topology
+    from airspring_ros import qos
+    from rostest import ros_node, spin_until
+
+    case = tmp_path / 'case.yaml'
+    config.write_case(config.test_parameters('paper-step-10kN',
+                                             extra={'wait_for_nodes': 'rig'}), case)
+    with ros_node('early_abort') as (node, executor), \
+            open(tmp_path / 'integrator.log', 'w') as log:
+        node.create_publisher(TestStatus, topology.ABORT_REQUEST, qos(topology.LATCHED_QOS)) \
+            .publish(TestStatus(state=TestStatus.STATE_ABORTED, reason='early'))
+        integrator = NodeProcess('airspring_integrator', 'integrator',
+                                 ros_args=['--params-file', str(case)], log=log)
+        try:
+            assert spin_until(executor, lambda: integrator.poll() is not None, 60)
+            code = integrator.wait(timeout=10)
+        finally:
+            if integrator.poll() is None:
+                integrator.stop()
+    assert code == 1, (tmp_path / 'integrator.log').read_text()[-2000:]
+    assert 'aborted by another node: early' in (tmp_path / 'integrator.log').read_text()

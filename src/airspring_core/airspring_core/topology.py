@@ -152,7 +152,7 @@ NODES: Dict[str, NodeSpec] = {
     'integrator': NodeSpec(
         publishes=(DISPLACEMENT_COMMAND, PRESSURE_SETPOINT, STATUS, LIMIT_EVENT, TEST_PARAMETERS),
         subscribes=(REACTION, PRESSURE, RECORDER_MATCHED, RECORDER_COMMITTED, RECORDER_FINAL,
-                    STATUS)),
+                    ABORT_REQUEST)),
     # The simulated rig holds the stroke and passes it to the specimen; the hardware rig reads
     # the load cell itself (it publishes no specimen topics).
     'rig': NodeSpec(publishes=(REACTION, SPECIMEN_STROKE),
@@ -162,7 +162,9 @@ NODES: Dict[str, NodeSpec] = {
     # The hardware controller has no specimen topics (it drives a real regulator).
     'pressure_controller': NodeSpec(publishes=(PRESSURE, SPECIMEN_PRESSURE_SETPOINT),
                                     subscribes=(PRESSURE_SETPOINT, SPECIMEN_PRESSURE)),
-    'recorder': NodeSpec(publishes=(RECORDER_MATCHED, RECORDER_COMMITTED, RECORDER_FINAL),
+    # (its STATUS and ABORT_REQUEST only when it cannot write the bag)
+    'recorder': NodeSpec(publishes=(RECORDER_MATCHED, RECORDER_COMMITTED, RECORDER_FINAL, STATUS,
+                                    ABORT_REQUEST),
                          subscribes=tuple(name for name, _, _ in RECORDED_TOPICS)),
 }
 

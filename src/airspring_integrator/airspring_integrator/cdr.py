@@ -1,14 +1,15 @@
 """The CDR bytes of a flat message in one `struct.pack`, for the recorder of a composed process
 (it serializes every message the process publishes, several a step).
 
-Plain CDR, little-endian (encapsulation 00 01 00 00), as rmw_fastrtps writes it: each primitive
-aligned to its size from the start of the payload, a string as uint32 length (its NUL included),
-its UTF-8 bytes and the NUL, a fixed uint8 array as its bytes. The padding bytes are zeros (rclpy's
-serialization leaves them as they were; no reader looks at them). A message type of
-std_msgs/Header, primitives, strings and fixed uint8 arrays only is "flat"; `encoder(cls)` gives
-None for any other, and `serialize` then uses rclpy's serialization. The struct of a message is
-compiled once per tuple of its strings' lengths (a few per topic: a test's id and frame ids
-do not change, a status's reason rarely).
+Plain CDR, little-endian (encapsulation 00 01 00 00), as rmw_fastrtps writes it and DDS delivers
+it: each primitive aligned to its size from the start of the payload, a string as uint32 length
+(its NUL included), its UTF-8 bytes and the NUL, a fixed uint8 array as its bytes. The padding
+bytes are zeros (rclpy's serialization leaves them as they were; no reader looks at them). A
+message type of std_msgs/Header, numeric and bool primitives, strings and fixed uint8 arrays
+only is "flat"; `encoder(cls)` gives None for any other, and `serializer(cls)` then uses rclpy's
+serialization, as it does for a message with a NUL inside a string (which rmw cuts there). The
+struct of a message is compiled once per tuple of its strings' lengths (a few per topic: a
+test's id and frame ids do not change, a status's reason rarely).
 """
 
 import re
@@ -17,15 +18,16 @@ from typing import Callable, Dict, Optional
 
 ENCAPSULATION = b'\x00\x01\x00\x00'  # plain CDR, little-endian
 # rosidl field type -> (struct code, size = alignment)
-PRIMITIVES = {'boolean': ('?', 1), 'octet': ('B', 1), 'uint8': ('B', 1), 'int8': ('b', 1),
+PRIMITIVES = {'boolean': ('?', 1), 'uint8': ('B', 1), 'int8': ('b', 1),
               'uint16': ('H', 2), 'int16': ('h', 2), 'uint32': ('I', 4), 'int32': ('i', 4),
               'uint64': ('Q', 8), 'int64': ('q', 8), 'float': ('f', 4), 'double': ('d', 8)}
-_BYTES = re.compile(r'(?:uint8|octet)\[(\d+)\]')
+_BYTES = re.compile(r'uint8\[(\d+)\]')  # (octet arrays are bytes in rclpy: not flat here)
 MAX_LAYOUTS = 64  # compiled structs kept per type (string lengths seen)
 
 
 class Encoder:
-    """`encode(msg)`: the CDR bytes of a message of one flat type (see the module)."""
+    """`encode(msg)`: the CDR bytes of a message of one flat type, or None for one that holds a
+    NUL inside a string (see the module)."""
 
     def __init__(self, fields: Dict[str, str]):
         """`fields`: name -> rosidl type, in order (`cls.get_fields_and_field_types()`);
@@ -41,17 +43,21 @@ class Encoder:
             self._fields.append((name, int(match.group(1))))
         self._layouts: Dict[tuple, struct.Struct] = {}
 
-    def encode(self, msg) -> bytes:
+    def encode(self, msg) -> Optional[bytes]:
         values = [ENCAPSULATION]
         lengths = []
         for name, kind in self._fields:
             value = getattr(msg, name)
             if kind == 'std_msgs/Header':
                 text = value.frame_id.encode('utf-8')
+                if b'\0' in text:
+                    return None
                 lengths.append(len(text))
                 values += (value.stamp.sec, value.stamp.nanosec, len(text) + 1, text)
             elif kind == 'string':
                 text = value.encode('utf-8')
+                if b'\0' in text:
+                    return None
                 lengths.append(len(text))
                 values += (len(text) + 1, text)
             elif isinstance(kind, int):
@@ -112,8 +118,9 @@ def encoder(cls) -> Optional[Encoder]:
 
 def serializer(cls) -> Callable[[object], bytes]:
     """The fastest serialization of messages of class `cls`: its Encoder, else rclpy's."""
-    enc = encoder(cls)
-    if enc is not None:
-        return enc.encode
     from rclpy.serialization import serialize_message
-    return serialize_message
+    enc = encoder(cls)
+    if enc is None:
+        return serialize_message
+    encode = enc.encode
+    return lambda msg: encode(msg) or serialize_message(msg)

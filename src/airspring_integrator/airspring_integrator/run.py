@@ -341,10 +341,6 @@ class _Monitor:
                                                           qos(topology.STATUS_QOS))
             self._request_pub = self.node.create_publisher(TestStatus, topology.ABORT_REQUEST,
                                                            qos(topology.LATCHED_QOS))
-            deadline = time.monotonic() + 2.0
-            while self._status_pub.get_subscription_count() == 0 and \
-                    time.monotonic() < deadline:
-                self.executor.spin_once(timeout_sec=0.05)
         if self._abort_reason is None:
             self._abort_reason = f'airspring run: {reason}'
         self._publish_abort()
@@ -448,6 +444,12 @@ def resume_parameters(source_bag, backend: str = 'sim', replay_bag=None) -> tupl
                                                 'start_pressure_gauge':
                                                 float(rec.pressure[-1, 0])})
     return params, int(rec.step[-1])
+
+
+def _node_failure(label: str, log_path: pathlib.Path, code: int) -> str:
+    """Why node `label` exited with `code`: its last error line, named by the node."""
+    failure = _last_error(log_path) or f'exit code {code}'
+    return failure if failure.startswith(f'{label}: ') else f'{label}: {failure}'
 
 
 def _last_error(log_path: pathlib.Path) -> str:
@@ -724,9 +726,7 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
                         continue
                     if p.poll() > 0:
                         # A node that refused its input exits by itself: no restart helps.
-                        failure = _last_error(log_path) or f'exit code {p.poll()}'
-                        if not failure.startswith(f'{label}: '):
-                            failure = f'{label}: {failure}'
+                        failure = _node_failure(label, log_path, p.poll())
                         print(f'airspring: {failure}; aborting the test', file=sys.stderr)
                         monitor.abort_with(failure)
                         procs[i] = _Exited(p)
@@ -744,6 +744,14 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
                           f'({n + 1}/{MAX_RESTARTS})', file=sys.stderr)
                     procs[i] = start(p.package, p.name, *p.restart_args, label=label)
                     procs.pop()  # start() appended it; it replaces the dead one in place
+            # A node that refused its input since the last look (at most PROCESS_CHECK_PERIOD
+            # before the integrator exited) is the test's failure too.
+            for p in procs:
+                if p is not integrator and p is not recorder and not failure and \
+                        (p.poll() or 0) > 0:
+                    label = getattr(p, 'label', p.name)
+                    failure = _node_failure(label, out / 'logs' / (label.replace('/', '.') +
+                                                                  '.log'), p.poll())
         except KeyboardInterrupt:
             aborted_by_user = True
             print('airspring: interrupted, aborting the test', file=sys.stderr, flush=True)

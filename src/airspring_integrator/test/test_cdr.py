@@ -1,7 +1,7 @@
 """cdr: the recorder's one-call CDR encoding of a composed process's publications reads back, with
 rclpy's deserializer and with rosbags' (two other implementations of CDR), as the message it
-encoded, at the length rclpy's own serialization has (the recorder matches DDS's copies of a
-publication by header stamp and length)."""
+encoded, at the length DDS delivers it with (the recorder matches DDS's copies of a publication
+by header stamp and length)."""
 
 import math
 import random
@@ -100,8 +100,8 @@ def test_the_bytes_are_rclpys_but_for_the_padding():
 
 
 def test_a_type_that_is_not_flat_falls_back_to_rclpys_serialization():
-    from std_msgs.msg import Float64MultiArray  # a layout and a sequence
-    assert cdr.encoder(Float64MultiArray) is None
+    from std_msgs.msg import Byte, Float64MultiArray  # a layout and a sequence; an octet (bytes)
+    assert cdr.encoder(Float64MultiArray) is None and cdr.encoder(Byte) is None
     assert cdr.serializer(Float64MultiArray) is serialize_message
     msg = Float64MultiArray(data=[1.0, 2.0])
     assert deserialize_message(cdr.serializer(Float64MultiArray)(msg),
@@ -115,3 +115,57 @@ def test_a_tag_of_the_wrong_size_is_refused_not_cut_or_padded():
         msg.tag = np.zeros(size, dtype=np.uint8)
         with pytest.raises(ValueError, match=f'tag holds {size} bytes, not 32'):
             cdr.encoder(cls).encode(msg)
+
+
+def test_a_nul_inside_a_string_goes_through_rclpy_which_cuts_it_there():
+    from std_msgs.msg import String
+    msg = String(data='ab\0cd')
+    assert cdr.encoder(String).encode(msg) is None
+    data = cdr.serializer(String)(msg)
+    assert data == serialize_message(msg) and deserialize_message(data, String).data == 'ab'
+
+
+def test_the_lengths_are_those_dds_delivers():
+    # One message of every recorded type through Fast DDS to a raw subscription of another
+    # participant: what arrives has the encoder's length and reads back as the message.
+    import time
+
+    import rclpy
+    from rclpy.node import Node
+
+    import airspring_ros
+
+    rng = random.Random(7)
+    contexts = [rclpy.Context(), rclpy.Context()]
+    for c in contexts:
+        rclpy.init(context=c)
+    try:
+        sender, receiver = Node('cdr_sender', context=contexts[0]), \
+            Node('cdr_receiver', context=contexts[1])
+        qos = airspring_ros.qos(topology.LATCHED_QOS)
+        got, expected, pubs = {}, {}, []
+        for i, type_name in enumerate(TYPES):
+            cls = message_class(type_name)
+            topic = f'cdr_check_{i}'
+            receiver.create_subscription(cls, topic, lambda data, t=type_name: got.setdefault(
+                t, data), qos, raw=True)
+            msg = random_message(cls, rng)
+            expected[type_name] = (cls, msg)
+            pub = sender.create_publisher(cls, topic, qos)
+            pub.publish(msg)
+            pubs.append(pub)
+        executor = rclpy.executors.SingleThreadedExecutor(context=contexts[1])
+        executor.add_node(receiver)
+        deadline = time.monotonic() + 30
+        while len(got) < len(TYPES) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert sorted(got) == TYPES
+        for type_name, data in got.items():
+            cls, msg = expected[type_name]
+            ours = cdr.serializer(cls)(msg)
+            assert len(data) == len(ours), type_name
+            assert same(deserialize_message(data, cls), deserialize_message(ours, cls))
+        executor.shutdown()
+    finally:
+        for c in contexts:
+            rclpy.try_shutdown(context=c)
