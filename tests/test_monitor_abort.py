@@ -1,18 +1,29 @@
 """`airspring run`'s monitor aborts the test for a cause of its own (a node that died, the
 recorder lost) even when it fires before the integrator is up: the integrator, once it starts,
-follows the abort, names the cause and exits with code 1."""
+follows the abort, names the cause and exits with code 1. Abort requests travel on their own
+latched topic (topology.ABORT_REQUEST), not on the status topic the integrator publishes."""
 
+from airspring_msgs.msg import TestStatus
+
+from airspring_core import topology
+from airspring_core.states import TestState
 from airspring_integrator import config
 from airspring_integrator.processes import NodeProcess
 from airspring_integrator.run import _Monitor
-from airspring_core.states import TestState
+from airspring_ros import qos
+from rostest import ros_node, spin_until
+
+
+def waiting_case(tmp_path):
+    """A case whose integrator waits for a rig that never comes: only an abort ends it."""
+    case = tmp_path / 'case.yaml'
+    config.write_case(config.test_parameters('paper-step-10kN',
+                                             extra={'wait_for_nodes': 'rig'}), case)
+    return case
 
 
 def test_an_abort_fired_before_the_integrator_starts_still_ends_the_test(tmp_path):
-    case = tmp_path / 'case.yaml'
-    # The integrator waits for a rig that never comes: only the abort can end its test.
-    config.write_case(config.test_parameters('paper-step-10kN',
-                                             extra={'wait_for_nodes': 'rig'}), case)
+    case = waiting_case(tmp_path)
     seen = []
     monitor = _Monitor(seen.append)
     integrator = None
@@ -43,15 +54,7 @@ def test_the_integrator_follows_abort_requests_and_does_not_take_its_own_statuse
     # topology.ABORT_REQUEST: the integrator subscribes to it, not to the status topic (where
     # each of its own statuses would come back every step); an ABORTED on the status topic is
     # only a status, a request on ABORT_REQUEST ends the test.
-    from airspring_msgs.msg import TestStatus
-
-    from airspring_core import topology
-    from airspring_ros import qos
-    from rostest import ros_node, spin_until
-
-    case = tmp_path / 'case.yaml'
-    config.write_case(config.test_parameters('paper-step-10kN',
-                                             extra={'wait_for_nodes': 'rig'}), case)
+    case = waiting_case(tmp_path)
     with ros_node('abort_probe') as (node, executor), \
             open(tmp_path / 'integrator.log', 'w') as log:
         statuses = []
@@ -90,15 +93,7 @@ def test_the_integrator_follows_abort_requests_and_does_not_take_its_own_statuse
 def test_one_abort_request_published_before_the_integrator_starts_ends_its_test(tmp_path):
     # The request is latched: published once, before the integrator exists, and never again,
     # it still reaches the integrator when it starts (the monitor's re-sending is not needed).
-    from airspring_msgs.msg import TestStatus
-
-    from airspring_core import topology
-    from airspring_ros import qos
-    from rostest import ros_node, spin_until
-
-    case = tmp_path / 'case.yaml'
-    config.write_case(config.test_parameters('paper-step-10kN',
-                                             extra={'wait_for_nodes': 'rig'}), case)
+    case = waiting_case(tmp_path)
     with ros_node('early_abort') as (node, executor), \
             open(tmp_path / 'integrator.log', 'w') as log:
         node.create_publisher(TestStatus, topology.ABORT_REQUEST, qos(topology.LATCHED_QOS)) \
