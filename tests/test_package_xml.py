@@ -37,6 +37,7 @@ PYTHON_KEYS = {
 JAZZY_PACKAGES = {
     'rclpy', 'rcl_interfaces', 'lifecycle_msgs', 'std_msgs', 'std_srvs', 'ament_index_python',
     'rosidl_default_runtime', 'rosidl_default_generators', 'ament_cmake', 'ament_cmake_python',
+    'builtin_interfaces',  # (released from rcl_interfaces with rcl_interfaces and lifecycle_msgs)
 }
 # Keys rosdistro does not define at 8468e88; the README's rosdep command skips them.
 UNRELEASED_KEYS = {
@@ -54,6 +55,7 @@ IMPORT_KEYS = {
     'pymodbus': 'python3-pymodbus-pip', 'foxglove': 'python3-foxglove-sdk-pip',
     'rclpy': 'rclpy', 'rcl_interfaces': 'rcl_interfaces', 'lifecycle_msgs': 'lifecycle_msgs',
     'std_msgs': 'std_msgs', 'std_srvs': 'std_srvs', 'ament_index_python': 'ament_index_python',
+    'builtin_interfaces': 'builtin_interfaces',
     # workspace packages and the modules they install
     'airspring_core': 'airspring_core', 'airspring_msgs': 'airspring_msgs',
     'airspring_ros': 'airspring_msgs', 'airspring_integrator': 'airspring_integrator',

@@ -19,6 +19,7 @@
   <!-- for the airspring_ros helper module -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
 
   <member_of_group>rosidl_interface_packages</member_of_group>
 

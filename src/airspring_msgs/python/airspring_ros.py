@@ -164,6 +164,11 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args=None,
         code = exc.code
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:  # rclpy's RCLError is one
+        if rclpy.ok():
+            raise
+        # A SIGINT shut the context down while the nodes were being built (rcl refuses the
+        # endpoints that come after): the process ends as on any SIGINT, without a traceback.
     finally:
         for node in nodes:
             if code == EXIT_OK:
