@@ -446,6 +446,11 @@ def resume_parameters(source_bag, backend: str = 'sim', replay_bag=None) -> tupl
     return params, int(rec.step[-1])
 
 
+def _log_path(out: pathlib.Path, label: str) -> pathlib.Path:
+    """The log of node `label` ('fl/rig') in run directory `out`: logs/fl.rig.log."""
+    return out / 'logs' / f'{label.replace("/", ".")}.log'
+
+
 def _node_failure(label: str, log_path: pathlib.Path, code: int) -> str:
     """Why node `label` exited with `code`: its last error line, named by the node."""
     failure = _last_error(log_path) or f'exit code {code}'
@@ -656,7 +661,7 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
     try:
         def start(pkg, exe, *ros_args, label=None):
             label = label or exe
-            log = open(out / 'logs' / f'{label.replace("/", ".")}.log', 'a')
+            log = open(_log_path(out, label), 'a')
             logs.append(log)
             procs.append(NodeProcess(pkg, exe, ros_args=['--params-file', str(case_file),
                                                          *ros_args], env=env, log=log,
@@ -711,7 +716,7 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
                     if p is integrator or p.poll() is None:
                         continue
                     label = getattr(p, 'label', p.name)
-                    log_path = out / 'logs' / (label.replace('/', '.') + '.log')
+                    log_path = _log_path(out, label)
                     if p is recorder:
                         if not recorder_lost:
                             # Without a record the test must not go on: abort, report it.
@@ -750,8 +755,7 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
                 if p is not integrator and p is not recorder and not failure and \
                         (p.poll() or 0) > 0:
                     label = getattr(p, 'label', p.name)
-                    failure = _node_failure(label, out / 'logs' / (label.replace('/', '.') +
-                                                                  '.log'), p.poll())
+                    failure = _node_failure(label, _log_path(out, label), p.poll())
         except KeyboardInterrupt:
             aborted_by_user = True
             print('airspring: interrupted, aborting the test', file=sys.stderr, flush=True)
