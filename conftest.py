@@ -1,12 +1,19 @@
-"""Workspace-wide pytest set-up: one private ROS domain per test session, localhost discovery.
+"""Workspace-wide pytest set-up: one private ROS domain per test session, localhost discovery,
+and a watchdog for a test that hangs inside a C call (tests/helpers/hang_watchdog.py).
 
 The domain is claimed (see airspring_integrator.isolation) before any test imports rclpy, so two
 `make test` runs at once on one machine never see each other.
 """
 
 import os
+import pathlib
+import sys
 
 import pytest
+
+# tests/helpers/hang_watchdog.py: a test that hangs holding the GIL still ends the run.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent / 'tests' / 'helpers'))
+pytest_plugins = ('hang_watchdog',)
 
 _claim = None
 
