@@ -542,6 +542,11 @@ def run_specimens(n: int, steps: int, workdir: pathlib.Path, compose: bool = Fal
     return specimens.steps_per_second(case, steps, str(workdir), compose)
 
 
+# The graph's case: a 1 ms step and about critical virtual damping, so that nothing trips.
+DT = 0.001  # [s]
+DAMPING = 6500.0  # [N s/m]
+
+
 def spread(values):
     return {'median': statistics.median(values), 'min': min(values), 'max': max(values)}
 
@@ -550,8 +555,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--steps', type=int, default=5000, help='steps per run (default 5000)')
     ap.add_argument('--repeats', type=int, default=3, help='runs of each kind (default 3)')
-    ap.add_argument('--dt', type=float, default=0.001, help='graph time step [s]')
-    ap.add_argument('--damping', type=float, default=6500.0,
+    ap.add_argument('--dt', type=float, default=DT, help='graph time step [s]')
+    ap.add_argument('--damping', type=float, default=DAMPING,
                     help='graph virtual damping [N s/m] (about critical: no overshoot)')
     ap.add_argument('--only', metavar='KIND[,KIND...]',
                     help=f'run these kinds only (of {", ".join(KINDS)})')
