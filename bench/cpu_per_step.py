@@ -17,13 +17,16 @@ shutdown, the same in both, drop out. Processes of one name (four corners' rigs)
 This process's own time (closed_loop's runs keep `airspring run`'s monitor here) comes from
 `os.times`.
 
-Per kind it prints each process's µs/step, the total and, from the longer run's steps/s, how many
-cores the run kept busy and the most steps/s that this much CPU allows on this machine's
-cores (cores / total CPU per step). The `airspring` process (the CLI of the specimens kinds) and
-this process (where closed_loop's kinds run `airspring run`, its monitor included) also read
-the bag for their summary after the steps, a cost per step recorded: they are listed, and left
-out of the total. The last line is one JSON object with every figure, the load average at the start of
-each run and the machine's core count.
+Per kind it prints each process's µs/step, the total and, from the longer run's steps/s, how
+many cores the run kept busy and the most steps/s that this much CPU allows on this machine:
+the total spread over all cores, and no process faster than one core (the smaller of cores /
+total and, for each name, its processes / its µs per step). Two rows are listed and left out
+of the total: the `airspring` CLI of the specimens kinds, and this process, where closed_loop's
+kinds keep `airspring run`'s monitor. Both also read the bag for their summary after the steps,
+a cost per step recorded (the baseline's figure is computed without a bag). Both runs of a kind
+must have the same processes, by name and number; else the script stops (a process that
+restarted, for one). The last line is one JSON object with every figure, the load average at
+the start of each run and the machine's core count.
 """
 
 import argparse
@@ -52,10 +55,10 @@ SCAN = 0.3  # [s] between two looks for new processes
 
 
 def _stat(pid: int):
-    """(parent pid, CPU seconds) of process `pid`."""
+    """(parent pid, CPU seconds, start time [clock ticks since boot]) of process `pid`."""
     with open(f'/proc/{pid}/stat') as f:
         fields = f.read().rsplit(')', 1)[1].split()
-    return int(fields[1]), (int(fields[11]) + int(fields[12])) / HZ
+    return int(fields[1]), (int(fields[11]) + int(fields[12])) / HZ, int(fields[19])
 
 
 def _name(pid: int) -> str:
@@ -83,15 +86,17 @@ def _descends_from_us(pid: int, me: int) -> bool:
 
 
 class Sampler(threading.Thread):
-    """The last CPU reading of every process started under this one while it runs."""
+    """The last reading of every process started under this one while it runs: its name (read
+    again each time: a child caught between fork and exec still shows its parent's) and CPU
+    seconds, per (pid, start time), so that a reused pid is another process."""
 
     def __init__(self):
         super().__init__(daemon=True)
-        self.cpu = {}  # (name, pid) -> CPU seconds
+        self.seen = {}  # (pid, start time) -> (name, CPU seconds)
         self._done = threading.Event()
 
     def run(self) -> None:
-        me, tracked, scanned = os.getpid(), {}, -SCAN
+        me, tracked, scanned = os.getpid(), set(), -SCAN
         while not self._done.is_set():
             now = time.monotonic()
             if now - scanned >= SCAN:
@@ -100,10 +105,13 @@ class Sampler(threading.Thread):
                     if entry.isdigit() and int(entry) not in tracked:
                         with contextlib.suppress(OSError, IndexError, ValueError):
                             if _descends_from_us(int(entry), me):
-                                tracked[int(entry)] = _name(int(entry))
-            for pid, name in list(tracked.items()):
-                with contextlib.suppress(OSError, IndexError, ValueError):
-                    self.cpu[(name, pid)] = _stat(pid)[1]
+                                tracked.add(int(entry))
+            for pid in list(tracked):
+                try:
+                    _, cpu, start = _stat(pid)
+                    self.seen[(pid, start)] = (_name(pid), cpu)
+                except (OSError, IndexError, ValueError):
+                    tracked.discard(pid)  # it ended (its last reading is kept)
             time.sleep(PERIOD)
 
     def stop(self) -> None:
@@ -130,25 +138,44 @@ def run_kind(kind: str, steps: int) -> tuple:
                 rate = specimens.steps_per_second(case, steps, tmp, compose=kind.endswith('-c'))
     after = os.times()
     sampler.stop()
-    cpu = collections.defaultdict(float)
-    for (name, _), seconds in sampler.cpu.items():
+    cpu, count = collections.defaultdict(float), collections.Counter()
+    for name, seconds in sampler.seen.values():
         cpu[name] += seconds
+        count[name] += 1
     cpu['this process'] = after.user + after.system - before.user - before.system
-    return float(rate), dict(cpu), load
+    count['this process'] = 1
+    return float(rate), dict(cpu), dict(count), load
+
+
+def step_total(us: dict) -> int:
+    """The µs of CPU per step of the steps themselves: `us` (by name) without AFTER_THE_STEPS."""
+    return sum(v for name, v in us.items() if name not in AFTER_THE_STEPS)
+
+
+def most_steps_per_s(us: dict, processes: dict, cores: int):
+    """The most steps/s that `us` [µs of CPU per step, by name] allows: all of it spread over
+    `cores`, and no process faster than one core (a name's `processes` share its time)."""
+    total = step_total(us)
+    bounds = [cores / (total * 1e-6)] if total > 0 else []
+    bounds += [processes[name] / (v * 1e-6) for name, v in us.items()
+               if name not in AFTER_THE_STEPS and v > 0]
+    return round(min(bounds), 1) if bounds else None
 
 
 def per_step(kind: str, short: int, long: int) -> dict:
-    rate_a, cpu_a, load_a = run_kind(kind, short)
-    rate_b, cpu_b, load_b = run_kind(kind, long)
+    rate_a, cpu_a, count_a, load_a = run_kind(kind, short)
+    rate_b, cpu_b, count_b, load_b = run_kind(kind, long)
+    names = sorted(set(cpu_a) | set(cpu_b))
+    if any(count_a.get(n) != count_b.get(n) for n in names):
+        raise SystemExit(f'{kind}: the two runs had other processes: {count_a} and {count_b}')
     us = {name: round((cpu_b.get(name, 0.0) - cpu_a.get(name, 0.0)) / (long - short) * 1e6)
-          for name in sorted(set(cpu_a) | set(cpu_b))}
-    total = sum(v for name, v in us.items() if name not in AFTER_THE_STEPS)
-    cores = os.cpu_count() or 1
+          for name in names}
+    total = step_total(us)
     return {'steps': [short, long], 'steps_per_s': [round(rate_a, 1), round(rate_b, 1)],
-            'us_per_step': us, 'total_us_per_step': total,
+            'us_per_step': us, 'processes': count_b, 'total_us_per_step': total,
             'cores_busy': round(total * 1e-6 * rate_b, 2),
-            'most_steps_per_s_on_these_cores': round(cores / (total * 1e-6), 1) if total > 0
-            else None, 'loadavg_start': [round(load_a, 2), round(load_b, 2)]}
+            'most_steps_per_s_on_these_cores': most_steps_per_s(us, count_b, os.cpu_count() or 1),
+            'loadavg_start': [round(load_a, 2), round(load_b, 2)]}
 
 
 def main(argv=None) -> int:
@@ -182,6 +209,8 @@ def main(argv=None) -> int:
               f'steps/s ({short} and {long} steps; load {figures["loadavg_start"][0]:.1f}, '
               f'{figures["loadavg_start"][1]:.1f})', flush=True)
         for name, us in figures['us_per_step'].items():
+            many = figures['processes'].get(name, 1)
+            name = f'{name} (x{many})' if many > 1 else name
             note = '  (with its summary from the bag after the steps; not in the total)' \
                 if name in AFTER_THE_STEPS else ''
             print(f'  {name:24s} {us:6d} µs/step{note}')

@@ -5,7 +5,8 @@ of reader processes.
 
 One rclpy node publishes PressureSetpoint on `pressure_setpoint` with the graph's QoS
 (`topology.STEP_QOS`: reliable, keep all, volatile), one message every 1 ms as in a test of 1 ms
-steps at 1 kHz, first unsigned and then with a test id and a 32-byte tag like a signed command. Its
+steps at 1 kHz, without and with a test id and a 32-byte tag (the fields of a signed command;
+the tag itself is computed before `publish`, not timed here), the two alternating in order. Its
 readers are raw subscriptions in other processes (`--role reader`, rclpy's events executor):
 for each entry N of --readers, N processes with one subscription each, and with
 `--same-process`, also N subscriptions in one process. Each publication is timed with
@@ -132,16 +133,18 @@ def main(argv=None) -> int:
                                          f'{processes * subscriptions} readers matched in 30 s')
                     rclpy.spin_once(node, timeout_sec=0.1)
                 time.sleep(0.5)
-                for signed in (False, True):
+                order = (False, True) if len(result['runs']) % 4 == 0 else (True, False)
+                for tagged in order:  # (alternated: neither always comes first)
                     msg = PressureSetpoint(step=0, pressure_gauge=2.0e5)
-                    if signed:
+                    if tagged:
                         msg.test_id = 'x' * 36
                         msg.tag = np.frombuffer(os.urandom(32), dtype=np.uint8).copy()
                     figure = dict(timed(pub, msg, args.count), processes=processes,
-                                  subscriptions_each=subscriptions, signed=signed)
+                                  subscriptions_each=subscriptions, test_id_and_tag=tagged)
                     result['runs'].append(figure)
                     print(f'{processes} reader process(es) x {subscriptions} subscription(s), '
-                          f'{"signed" if signed else "unsigned"}: median {figure["median_us"]} '
+                          f'{"with" if tagged else "without"} test id and tag: median '
+                          f'{figure["median_us"]} '
                           f'µs, 90th percentile {figure["p90_us"]} µs', flush=True)
             finally:
                 _stop(readers, pub, node)

@@ -143,7 +143,8 @@ def test_a_too_slow_valve_holds_the_step_uncommitted_and_the_bag_says_so(tmp_pat
     assert pressures[n].pressure_gauge == ev.value
     status = [m for _, m in record.topic(topology.STATUS)]
     holding = [m for m in status if m.state == TestStatus.STATE_HOLDING]
-    assert holding and holding[0].reason == ev.reason
+    # (under load a watchdog hold of a slow start can come first: another reason)
+    assert any(m.reason == ev.reason for m in holding), [m.reason for m in holding]
     # committed steps end at n - 1: no status reports step n, and nothing after it was commanded
     assert max(int(m.step) for m in status) == n - 1
     assert max(int(m.step) for _, m in record.topic(topology.DISPLACEMENT_COMMAND)) == n

@@ -87,9 +87,12 @@ def test_a_tiny_max_energy_error_holds_the_test_and_an_abort_ends_it(recorded, t
         with status_probe() as (node, executor, status):
             events = []
             node.create_subscription(LimitEvent, topology.LIMIT_EVENT, events.append, 10)
-            assert spin_until(executor, lambda: any(
-                m.state == TestStatus.STATE_HOLDING for m in status), 60.0)
-            held = [m for m in status if m.state == TestStatus.STATE_HOLDING][-1]
+            # (a watchdog hold of a slow start, 'no measurement for step 0', is another hold)
+            def energy_holds():
+                return [m for m in status if m.state == TestStatus.STATE_HOLDING
+                        and m.reason.startswith('max_energy_error')]
+            assert spin_until(executor, energy_holds, 60.0), [m.reason for m in status[-3:]]
+            held = energy_holds()[-1]
             assert held.step == first and held.reason.startswith(expected), held.reason
             assert held.energy_error == s.energy_error[first]
             # holding means holding: nothing further is committed for 1 s
@@ -102,9 +105,10 @@ def test_a_tiny_max_energy_error_holds_the_test_and_an_abort_ends_it(recorded, t
             assert spin_until(executor, future.done, 10.0) and future.result().success
             assert spin_until(executor, lambda: status[-1].state == TestStatus.STATE_ABORTED,
                               30.0)
-            assert spin_until(executor, lambda: events, 5.0)
+            assert spin_until(executor, lambda: any(e.limit == 'max_energy_error'
+                                                    for e in events), 5.0)
         assert procs['integrator'].wait(timeout=30) == topology.EXIT_ABORTED
-    event = events[0]
+    event = next(e for e in events if e.limit == 'max_energy_error')
     assert (event.limit, event.step, event.action) == ('max_energy_error', first,
                                                        LimitEvent.ACTION_HOLD)
     assert event.threshold == threshold

@@ -318,9 +318,12 @@ def test_limit_with_hold_policy_holds_and_the_device_keeps_its_position(tmp_path
                 status = []
                 node.create_subscription(TestStatus, topology.STATUS, status.append,
                                          qos(topology.STATUS_QOS))
-                assert spin_until(executor, lambda: any(
-                    m.state == TestStatus.STATE_HOLDING for m in status), 60.0)
-                held = [m for m in status if m.state == TestStatus.STATE_HOLDING][-1]
+                # (a watchdog hold of a slow start is another hold: wait for this one)
+                def stroke_holds():
+                    return [m for m in status if m.state == TestStatus.STATE_HOLDING
+                            and 'max_stroke' in m.reason]
+                assert spin_until(executor, stroke_holds, 60.0), [m.reason for m in status[-3:]]
+                held = stroke_holds()[-1]
                 assert held.step == 14 and 'max_stroke' in held.reason
                 spin_until(executor, lambda: False, 1.0)  # nothing moves while holding
                 assert [m['step'] for m in dev.moves()] == list(range(15))
