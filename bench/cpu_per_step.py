@@ -109,7 +109,10 @@ class Sampler(threading.Thread):
             for pid in list(tracked):
                 try:
                     _, cpu, start = _stat(pid)
-                    self.seen[(pid, start)] = (_name(pid), cpu)
+                    name = _name(pid)
+                    if name == '?' and (pid, start) in self.seen:
+                        name = self.seen[(pid, start)][0]  # (a zombie has no command line)
+                    self.seen[(pid, start)] = (name, cpu)
                 except (OSError, IndexError, ValueError):
                     tracked.discard(pid)  # it ended (its last reading is kept)
             time.sleep(PERIOD)
