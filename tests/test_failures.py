@@ -401,6 +401,55 @@ def test_ctrl_c_at_any_moment_exits_130_and_stops_everything(tmp_path, when, bac
         assert record.complete
 
 
+def _import_interrupted_by_ctrl_c():
+    """The exception chain of a Ctrl-C that lands while rclpy's C extension initializes (seen in
+    a fresh clone's test above at 0.3 s): pybind11's ImportError caused by the KeyboardInterrupt,
+    wrapped by rpyutils in another ImportError."""
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as ctrl_c:
+            raise ImportError('initialization failed') from ctrl_c
+    except ImportError as failed:
+        raise ImportError("The C extension '_rclpy_pybind11' isn't present on the system") \
+            from failed
+
+
+def test_an_import_that_a_ctrl_c_broke_is_an_interruption_and_others_are_not():
+    from airspring_integrator.cli import interrupted
+    with pytest.raises(ImportError) as broken:
+        _import_interrupted_by_ctrl_c()
+    assert interrupted(broken.value) and interrupted(KeyboardInterrupt())
+    assert not interrupted(ImportError('no module named x'))
+    try:
+        try:
+            raise ImportError('no module named x')
+        except ImportError:
+            raise ValueError('bad value')  # (context: an ImportError, no Ctrl-C)
+    except ValueError as exc:
+        assert not interrupted(exc)
+
+
+def test_run_broken_by_a_ctrl_c_inside_an_import_exits_130_without_a_traceback(monkeypatch,
+                                                                             capsys):
+    from airspring_integrator import cli, run as runmod
+    calls = []
+
+    def broken_run(*args, **kwargs):
+        calls.append(args)
+        _import_interrupted_by_ctrl_c()
+
+    monkeypatch.setattr(runmod, 'run', broken_run)
+    assert cli.main(['run', '--case', CASE, '--no-plot']) == 130
+    assert len(calls) == 1
+    err = capsys.readouterr().err
+    assert err.strip().splitlines()[-1] == 'airspring: interrupted' and 'Traceback' not in err
+    # anything else still raises
+    monkeypatch.setattr(runmod, 'run', lambda *a, **k: (_ for _ in ()).throw(ImportError('x')))
+    with pytest.raises(ImportError):
+        cli.main(['run', '--case', CASE, '--no-plot'])
+
+
 # --- kill -9 of `airspring run` itself ---------------------------------------------------------
 
 def _stale_fastdds(pid_files) -> dict:

@@ -13,6 +13,20 @@ import sys
 # heavy imports below, which take a second or more.
 signal.signal(signal.SIGINT, signal.default_int_handler)
 
+
+def interrupted(exc: BaseException) -> bool:
+    """Whether `exc` is a Ctrl-C's doing: a KeyboardInterrupt, or an exception raised because of
+    one. A KeyboardInterrupt that lands while a C extension initializes (rclpy's, numpy's)
+    comes out as an ImportError caused by it ("initialization failed")."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 try:  # noqa: E402 (after the signal handler on purpose)
     import argparse
     import csv
@@ -28,7 +42,9 @@ try:  # noqa: E402 (after the signal handler on purpose)
     from airspring_core.schemes.newmark import AccuracyWarning
     from airspring_integrator.report import to_json
     from airspring_core.static import solve_displacement_controlled
-except KeyboardInterrupt:  # Ctrl-C during the imports: no traceback
+except (KeyboardInterrupt, ImportError) as exc:  # Ctrl-C during the imports: no traceback
+    if not interrupted(exc):
+        raise
     print('airspring: interrupted', file=sys.stderr)
     raise SystemExit(130) from None
 
@@ -503,9 +519,18 @@ def main(argv=None) -> int:
         print('airspring: interrupted', file=sys.stderr)
         return EXIT_INTERRUPTED
     except (ValueError, UsageError, FileNotFoundError, OSError) as exc:
+        if interrupted(exc):
+            print('airspring: interrupted', file=sys.stderr)
+            return EXIT_INTERRUPTED
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f'airspring: error: {msg}', file=sys.stderr)
         return EXIT_USAGE
+    except Exception as exc:
+        if not interrupted(exc):
+            raise
+        # (e.g. a Ctrl-C while `run` imported rclpy: the nodes it had started are stopped)
+        print('airspring: interrupted', file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == '__main__':
