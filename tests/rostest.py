@@ -23,6 +23,13 @@ def ros_node(name: str):
         rclpy.try_shutdown(context=context)
 
 
+def holds(status: list, reason: str) -> list:
+    """The HOLDING statuses among `status` whose reason holds `reason` (a limit's name): a
+    watchdog hold of a slow start ('no measurement for step 0') is another hold."""
+    from airspring_msgs.msg import TestStatus
+    return [m for m in status if m.state == TestStatus.STATE_HOLDING and reason in m.reason]
+
+
 def spin_until(executor, predicate, timeout: float) -> bool:
     """Spin `executor` until `predicate()` is true or `timeout` [s] passes."""
     deadline = time.monotonic() + timeout

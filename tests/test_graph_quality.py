@@ -15,7 +15,7 @@ from airspring_integrator import config
 from airspring_integrator.bag import bag_series, read_bag
 from airspring_integrator.report import report_bag
 from graphs import graph
-from rostest import spin_until, status_probe
+from rostest import holds, spin_until, status_probe
 from test_graph import CASE, STEPS, airspring
 
 
@@ -87,12 +87,9 @@ def test_a_tiny_max_energy_error_holds_the_test_and_an_abort_ends_it(recorded, t
         with status_probe() as (node, executor, status):
             events = []
             node.create_subscription(LimitEvent, topology.LIMIT_EVENT, events.append, 10)
-            # (a watchdog hold of a slow start, 'no measurement for step 0', is another hold)
-            def energy_holds():
-                return [m for m in status if m.state == TestStatus.STATE_HOLDING
-                        and m.reason.startswith('max_energy_error')]
-            assert spin_until(executor, energy_holds, 60.0), [m.reason for m in status[-3:]]
-            held = energy_holds()[-1]
+            assert spin_until(executor, lambda: holds(status, 'max_energy_error'), 60.0), \
+                [m.reason for m in status[-3:]]
+            held = holds(status, 'max_energy_error')[-1]
             assert held.step == first and held.reason.startswith(expected), held.reason
             assert held.energy_error == s.energy_error[first]
             # holding means holding: nothing further is committed for 1 s

@@ -27,7 +27,7 @@ from airspring_integrator.bag import bag_series, read_bag
 from airspring_integrator.processes import NodeProcess, executable
 from airspring_core import topology
 from airspring_ros import qos
-from rostest import ros_node, spin_until
+from rostest import holds, ros_node, spin_until
 
 CASE = 'paper-step-10kN'
 STEPS = 200
@@ -318,13 +318,10 @@ def test_limit_with_hold_policy_holds_and_the_device_keeps_its_position(tmp_path
                 status = []
                 node.create_subscription(TestStatus, topology.STATUS, status.append,
                                          qos(topology.STATUS_QOS))
-                # (a watchdog hold of a slow start is another hold: wait for this one)
-                def stroke_holds():
-                    return [m for m in status if m.state == TestStatus.STATE_HOLDING
-                            and 'max_stroke' in m.reason]
-                assert spin_until(executor, stroke_holds, 60.0), [m.reason for m in status[-3:]]
-                held = stroke_holds()[-1]
-                assert held.step == 14 and 'max_stroke' in held.reason
+                assert spin_until(executor, lambda: holds(status, 'max_stroke'), 60.0), \
+                    [m.reason for m in status[-3:]]
+                held = holds(status, 'max_stroke')[-1]
+                assert held.step == 14
                 spin_until(executor, lambda: False, 1.0)  # nothing moves while holding
                 assert [m['step'] for m in dev.moves()] == list(range(15))
                 client = node.create_client(Trigger, 'abort_test')

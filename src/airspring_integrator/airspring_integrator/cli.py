@@ -515,22 +515,15 @@ def main(argv=None) -> int:
         parser = build_parser()
         args = parser.parse_args(argv)
         return args.func(args)
-    except KeyboardInterrupt:
-        print('airspring: interrupted', file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except (ValueError, UsageError, FileNotFoundError, OSError) as exc:
-        if interrupted(exc):
+    except BaseException as exc:
+        if interrupted(exc):  # (e.g. a Ctrl-C while `run` imported rclpy: its nodes are stopped)
             print('airspring: interrupted', file=sys.stderr)
             return EXIT_INTERRUPTED
+        if not isinstance(exc, (ValueError, UsageError, FileNotFoundError, OSError)):
+            raise  # (argparse's SystemExit included)
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f'airspring: error: {msg}', file=sys.stderr)
         return EXIT_USAGE
-    except Exception as exc:
-        if not interrupted(exc):
-            raise
-        # (e.g. a Ctrl-C while `run` imported rclpy: the nodes it had started are stopped)
-        print('airspring: interrupted', file=sys.stderr)
-        return EXIT_INTERRUPTED
 
 
 if __name__ == '__main__':
