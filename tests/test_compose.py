@@ -21,6 +21,7 @@ from airspring_msgs.msg import LimitEvent
 from airspring_core.states import TestState
 from airspring_integrator import config, run as runmod
 from airspring_integrator.bag import bag_series, read_bag
+from airspring_integrator.processes import die_with_parent
 from test_failures import AIRSPRING, alive, descendants
 from test_stranger import HELPER, finish_stranger, start_stranger
 
@@ -139,7 +140,7 @@ def test_a_reader_in_another_process_gets_every_message_and_the_bag_each_once(tm
     topics = ('displacement_command', 'specimen/stroke', 'reaction')
     listener = subprocess.Popen([sys.executable, str(LISTENER), str(tmp_path / 'heard.json'),
                                  *topics], stdout=subprocess.PIPE, text=True,
-                                env=dict(os.environ))
+                                env=dict(os.environ), preexec_fn=die_with_parent)
     try:
         assert listener.stdout.readline().strip() == 'ready'
         # 1,000 steps of 5 ms or more: discovery matches the listener (in up to about 2 s)

@@ -18,6 +18,7 @@ from airspring_msgs.msg import LimitEvent
 
 from airspring_integrator import config, run as runmod
 from airspring_integrator.bag import bag_series, read_bag
+from airspring_integrator.processes import die_with_parent
 from test_graph import airspring
 
 CASE = 'paper-step-10kN'
@@ -28,8 +29,10 @@ HELPER = pathlib.Path(__file__).parent / 'helpers' / 'stranger.py'
 def start_stranger(*args):
     """The stranger in a process of its own, its node and endpoints up (its 'ready' line read)
     before the caller starts the run it is to strike: its start-up is then no race with the run."""
+    # (preexec_fn: it ends with this process, also when pytest-timeout ends the run)
     stranger = subprocess.Popen([sys.executable, str(HELPER), *args], stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+                                stderr=subprocess.PIPE, text=True, env=dict(os.environ),
+                                preexec_fn=die_with_parent)
     readable, _, _ = select.select([stranger.stdout], [], [], 60.0)
     ready = stranger.stdout.readline() if readable else ''
     if json.loads(ready or 'null') != {'ready': True}:

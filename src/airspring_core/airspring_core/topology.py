@@ -8,7 +8,7 @@ readiness check all read :data:`NODES` and :data:`BACKENDS`.
 """
 import re
 from dataclasses import dataclass
-from typing import Dict, Mapping, Tuple
+from typing import Callable, Dict, List, Mapping, Tuple
 
 DISPLACEMENT_COMMAND = 'displacement_command'
 REACTION = 'reaction'
@@ -17,9 +17,13 @@ PRESSURE = 'pressure'
 STATUS = 'status'
 LIMIT_EVENT = 'limit_event'
 TEST_PARAMETERS = 'test_parameters'
-# The recorder's matched publishers per topic (JSON), so the integrator starts only once the
-# recorder hears every publisher of the test (not recorded itself).
-RECORDER_MATCHED = 'recorder/matched'
+# Each node of the test reports on this topic of its namespace, as JSON whenever it changes, how
+# many endpoints each of its endpoints has matched (airspring_ros.MatchReport; not recorded):
+# DDS matches the two ends of a topic separately, and a command or answer sent while the
+# writer has not matched a reader yet never reaches that reader (volatile), so the integrator
+# starts only once both ends of every step topic have matched (:func:`unmatched`) and the
+# recorder hears every publisher of the test.
+MATCHED = 'matched'
 # The last step whose messages the recorder has committed to the bag (std_msgs/Int64, not
 # recorded): the integrator sends step n + 2 only once step n is committed, so a recorder that
 # cannot write holds the test within one step.
@@ -128,6 +132,71 @@ def specimen_node(specimen: str, node: str) -> str:
     return specimen_topic(specimen, node)
 
 
+def node_key(name: str, namespace: str) -> str:
+    """A node of the graph (its name and namespace) as `wait_for_nodes` lists it: 'fl/rig' for
+    /fl's rig, 'rig' in the root namespace."""
+    ns = namespace.strip('/')
+    return f'{ns}/{name}' if ns else name
+
+
+@dataclass(frozen=True)
+class MatchReportSpec:
+    """What airspring_ros.MatchReport publishes where: the topic, its writers' QoS (`qos`: a
+    writer keeps its last report for a reader that joins later) and its readers' (`reader_qos`:
+    every node's report is kept, though they share the topic), the topics whose endpoints it
+    reports (relative names, in the node's namespace), how it names the node."""
+
+    topic: str
+    qos: QosSpec
+    reader_qos: QosSpec
+    topics: Tuple[str, ...]
+    node_key: Callable[[str, str], str]
+
+
+# (A reader with the writers' depth of 1 keeps one report of all the nodes' that arrive
+# together: seen in a composed process, whose nodes report at once.)
+MATCH_REPORT = MatchReportSpec(MATCHED, PARAMETERS_QOS,
+                               QosSpec('keep_all', 'reliable', 'transient_local'),
+                               tuple(name for name, _, _ in RECORDED_TOPICS), node_key)
+
+# The topics of a step's commands and answers: a message on one of them that a reader misses
+# stalls the step, so both ends of each must have matched before the test starts.
+STEP_TOPICS = tuple(name for name in SPECIMEN_TOPICS if name != LIMIT_EVENT)
+
+
+def _is_step_topic(topic: str) -> bool:
+    return any(topic == name or topic.endswith('/' + name) for name in STEP_TOPICS)
+
+
+def unmatched(reports: Mapping[str, Mapping]) -> List[str]:
+    """What is not matched yet among the step topics' endpoints of `reports` (node -> its
+    MatchReport: {'publishes': {topic: [matched readers, ...]}, 'subscribes': {topic: [matched
+    writers, ...]}}, one count per endpoint, topics fully qualified): one line per endpoint
+    that has matched fewer endpoints of the other end than the reports name; empty once every
+    writer of a step topic has matched every reader of it and the other way round. An endpoint
+    of a node that does not report (a monitor, a stranger) is not awaited; one it has matched
+    anyway counts too."""
+    ends = {'publishes': {}, 'subscribes': {}}
+    for report in reports.values():
+        for kind, of_kind in ends.items():
+            for topic, counts in report.get(kind, {}).items():
+                of_kind[topic] = of_kind.get(topic, 0) + len(counts)
+    other = {'publishes': ('subscribes', 'readers'), 'subscribes': ('publishes', 'writers')}
+    out = []
+    for node in sorted(reports):
+        for kind in ('publishes', 'subscribes'):
+            opposite, noun = other[kind]
+            for topic, counts in sorted(reports[node].get(kind, {}).items()):
+                need = ends[opposite].get(topic, 0)
+                if not _is_step_topic(topic):
+                    continue
+                for have in counts:
+                    if have < need:
+                        verb = 'publishes' if kind == 'publishes' else 'subscribes to'
+                        out.append(f'{node} {verb} {topic}: {have} of {need} {noun} matched')
+    return out
+
+
 def recorded_topics(specimens=('',)):
     """Every topic of a test of `specimens` as recorded to its bag: (name, type, QoS); each
     specimen's topics, then the shared ones once. For ('',) exactly :data:`RECORDED_TOPICS`."""
@@ -150,20 +219,21 @@ class NodeSpec:
 
 NODES: Dict[str, NodeSpec] = {
     'integrator': NodeSpec(
-        publishes=(DISPLACEMENT_COMMAND, PRESSURE_SETPOINT, STATUS, LIMIT_EVENT, TEST_PARAMETERS),
-        subscribes=(REACTION, PRESSURE, RECORDER_MATCHED, RECORDER_COMMITTED, RECORDER_FINAL,
+        publishes=(DISPLACEMENT_COMMAND, PRESSURE_SETPOINT, STATUS, LIMIT_EVENT, TEST_PARAMETERS,
+                   MATCHED),
+        subscribes=(REACTION, PRESSURE, MATCHED, RECORDER_COMMITTED, RECORDER_FINAL,
                     ABORT_REQUEST)),
     # The simulated rig holds the stroke and passes it to the specimen; the hardware rig reads
     # the load cell itself (it publishes no specimen topics).
-    'rig': NodeSpec(publishes=(REACTION, SPECIMEN_STROKE),
+    'rig': NodeSpec(publishes=(REACTION, SPECIMEN_STROKE, MATCHED),
                     subscribes=(DISPLACEMENT_COMMAND, SPECIMEN_FORCE)),
-    'bellows': NodeSpec(publishes=(SPECIMEN_FORCE, SPECIMEN_PRESSURE),
+    'bellows': NodeSpec(publishes=(SPECIMEN_FORCE, SPECIMEN_PRESSURE, MATCHED),
                         subscribes=(SPECIMEN_STROKE, PRESSURE, SPECIMEN_PRESSURE_SETPOINT)),
     # The hardware controller has no specimen topics (it drives a real regulator).
-    'pressure_controller': NodeSpec(publishes=(PRESSURE, SPECIMEN_PRESSURE_SETPOINT),
+    'pressure_controller': NodeSpec(publishes=(PRESSURE, SPECIMEN_PRESSURE_SETPOINT, MATCHED),
                                     subscribes=(PRESSURE_SETPOINT, SPECIMEN_PRESSURE)),
     # (its STATUS and ABORT_REQUEST only when it cannot write the bag)
-    'recorder': NodeSpec(publishes=(RECORDER_MATCHED, RECORDER_COMMITTED, RECORDER_FINAL, STATUS,
+    'recorder': NodeSpec(publishes=(MATCHED, RECORDER_COMMITTED, RECORDER_FINAL, STATUS,
                                     ABORT_REQUEST),
                          subscribes=tuple(name for name, _, _ in RECORDED_TOPICS)),
 }

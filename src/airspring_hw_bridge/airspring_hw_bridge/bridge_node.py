@@ -36,7 +36,7 @@ from airspring_hw_bridge.drivers import DeviceError, make_driver
 from airspring_core import interlock, topology
 from airspring_core.parameters import HW_PARAMETERS, SAFETY_PARAMETERS
 from airspring_core.step_gate import IGNORED, REPEAT, StepGate
-from airspring_ros import declare, header_stamp, publish_refusal, qos
+from airspring_ros import MatchReport, declare, header_stamp, publish_refusal, qos
 
 DEVICE_TOPIC = '~/device'  # latched JSON: lifecycle state, device, last failure
 
@@ -75,6 +75,8 @@ class BridgeNode(LifecycleNode):
         self._limit_pub = self.create_publisher(LimitEvent, topology.LIMIT_EVENT,
                                                 qos(topology.LATCHED_QOS))
         self._device_pub = self.create_publisher(String, DEVICE_TOPIC, qos(topology.LATCHED_QOS))
+        # What its endpoints have matched, for the integrator's start (topology.MATCHED).
+        self._match_report = MatchReport(self, topology.MATCH_REPORT)
         self._deactivate_requested = False
         self._autostart = self.cfg['autostart_lifecycle']
         self._autostart_until = time.monotonic() + self.cfg['hw.connect_timeout']

@@ -29,13 +29,15 @@ from airspring_core import loop
 from airspring_integrator import config
 from airspring_integrator.status_bytes import stamp_ns
 from airspring_core import topology
-from airspring_ros import declare, header_stamp, qos, run_node
+from airspring_ros import MatchReport, declare, header_stamp, qos, run_node
 
 SOFTWARE_VERSION = '0.1.0'
 # [s] the longest the node waits at the end for its final status to be committed by the recorder
 # (without a recorder: acknowledged by every reader)
 FINAL_WAIT = 2.0
 START_SETTLE = 0.5  # [s] see IntegratorNode.start_settle
+# [s] a test not started this long after the node's start logs what it is waiting for
+WAIT_REPORT_AFTER = 5.0
 
 
 class FinalStatuses:
@@ -123,9 +125,22 @@ class IntegratorNode(Node):
         self._pressure_subs = [self.create_subscription(
             PressureMeasurement, topic(s, topology.PRESSURE), self._pressure_callback(j),
             step_qos) for j, s in enumerate(self._specimens)]
-        self._recorder_matched = None
-        self.create_subscription(String, topology.RECORDER_MATCHED, self._on_recorder_matched,
-                                 qos(topology.PARAMETERS_QOS))
+        # Each specimen's reaction and pressure topics, fully qualified (as the reports name them).
+        self._answer_topics = [tuple(self.resolve_topic_name(topic(s, t))
+                                     for t in (topology.REACTION, topology.PRESSURE))
+                               for s in self._specimens]
+        # What the endpoints of each node of the test have matched (topology.MATCHED), by node
+        # as wait_for_nodes names it. This node publishes its own report too (for a monitor)
+        # and reads it directly for its start.
+        self._reports = {}
+        for ns in dict.fromkeys(('', *self._specimens)):
+            self.create_subscription(String, topic(ns, topology.MATCHED), self._on_report,
+                                     qos(topology.MATCH_REPORT.reader_qos))
+        self._own_report = MatchReport(self, topology.MATCH_REPORT,
+                                       [name for name, _, _ in
+                                        topology.recorded_topics(self._specimens)])
+        self._started_at = time.monotonic()
+        self._wait_reported = False
         self.create_subscription(Int64, topology.RECORDER_COMMITTED, self._on_recorder_committed,
                                  qos(topology.PARAMETERS_QOS))
         self.create_subscription(Int64, topology.RECORDER_FINAL, self._on_recorder_final,
@@ -163,12 +178,17 @@ class IntegratorNode(Node):
         is also in the bag. Measurements meanwhile are ignored; the command is re-sent later."""
         if not self._watchdog_hold or 'recorder' not in self._wait_for:
             return False
-        rec = self._recorder_matched or {}
-        topic = topology.specimen_topic
-        return any(rec.get(topic(s, topology.REACTION), 0) < r.get_publisher_count()
-                   or rec.get(topic(s, topology.PRESSURE), 0) < p.get_publisher_count()
-                   for s, r, p in zip(self._specimens, self._reaction_subs,
-                                      self._pressure_subs))
+        rec = self._recorder_matches()
+        return any(rec.get(rt, 0) < r.get_publisher_count()
+                   or rec.get(pt, 0) < p.get_publisher_count()
+                   for (rt, pt), r, p in zip(self._answer_topics, self._reaction_subs,
+                                             self._pressure_subs))
+
+    def _recorder_matches(self) -> dict:
+        """The recorder's subscriptions (fully qualified topic) -> writers matched, as it
+        last reported them (empty before its first report)."""
+        report = self._reports.get('recorder') or {}
+        return {t: min(counts) for t, counts in report.get('subscribes', {}).items()}
 
     def _on_abort_request(self, msg: TestStatus) -> None:
         # An abort requested by another node of the test (topology.ABORT_REQUEST) stops it.
@@ -333,13 +353,17 @@ class IntegratorNode(Node):
         self.finished = True
 
     # ----- timer: autostart and watchdog -----------------------------------------------------
-    def _peers_ready(self) -> bool:
-        """All nodes of `wait_for_nodes` are there and matched: our own endpoints, and, when a
-        recorder is expected, every publisher of the test as matched by the recorder."""
-        names = {name if ns in ('', '/') else f'{ns.strip("/")}/{name}'
-                 for name, ns in self.get_node_names_and_namespaces()}
-        if not all(n in names for n in self._wait_for):
-            return False
+    def _awaited(self) -> list:
+        """What the start still waits for, one line each, empty when everything is there and
+        matched: every node of `wait_for_nodes`; our own endpoints; the report of each of them
+        that reports (topology.MATCHED), and both ends of every step topic of those reports
+        matched (topology.unmatched: a writer that has not matched a reader yet would lose what
+        it sends); when a recorder is expected, every publisher of the test as matched by the
+        recorder."""
+        names = {topology.node_key(name, ns) for name, ns in self.get_node_names_and_namespaces()}
+        absent = [n for n in self._wait_for if n not in names]
+        if absent:
+            return [f'node {n} is not in the graph' for n in absent]
         wait = set(self._wait_for)
         recorder = 'recorder' in wait
         node = topology.specimen_node
@@ -349,18 +373,31 @@ class IntegratorNode(Node):
             and r.get_publisher_count() >= 1 and p.get_publisher_count() >= 1
             for s, cmd, sp, r, p in zip(self._specimens, self._cmd_pubs, self._sp_pubs,
                                         self._reaction_subs, self._pressure_subs))
-        if not own or not recorder:
-            return own
-        if self._recorder_matched is None:
-            return False
-        expect = topology.recorded_publishers(wait, self._specimens)
-        return all(self._recorder_matched.get(t, 0) >= n for t, n in expect.items())
+        if not own:
+            return ['the integrator\'s own commands and answers are not matched yet']
+        reporting = [n for n in self._wait_for if n.rpartition('/')[2] in topology.NODES]
+        silent = [n for n in reporting if n not in self._reports]
+        if silent:
+            return [f'node {n} has not reported its endpoints ({topology.MATCHED})'
+                    for n in silent]
+        reports = {n: self._reports[n] for n in reporting}
+        reports[topology.node_key(self.get_name(), self.get_namespace())] = \
+            self._own_report.current()
+        out = topology.unmatched(reports)
+        if recorder:
+            rec = self._recorder_matches()
+            expect = topology.recorded_publishers(wait, self._specimens)
+            out += [f'the recorder has matched {rec.get(self.resolve_topic_name(t), 0)} of '
+                    f'{n} writers of {t}' for t, n in expect.items()
+                    if rec.get(self.resolve_topic_name(t), 0) < n]
+        return out
 
-    def _on_recorder_matched(self, msg: String) -> None:
+    def _on_report(self, msg: String) -> None:
         try:
-            self._recorder_matched = json.loads(msg.data)
-        except json.JSONDecodeError:
-            self.get_logger().warn(f'unreadable recorder report: {msg.data!r}')
+            report = json.loads(msg.data)
+            self._reports[report['node']] = report
+        except (json.JSONDecodeError, KeyError, TypeError):
+            self.get_logger().warn(f'unreadable endpoint report: {msg.data!r}')
 
     def _tick(self) -> None:
         now = time.monotonic()
@@ -371,8 +408,13 @@ class IntegratorNode(Node):
         if state in (loop.IDLE, loop.PAUSED, loop.HOLDING) and now - self._status_at > 1.0:
             self._publish_status()  # heartbeat: a monitor joining now learns the state
         if state == loop.IDLE and self.params['autostart']:
-            if not self._peers_ready():
+            awaited = self._awaited()
+            if awaited:
                 self._ready_since = None
+                if not self._wait_reported and now - self._started_at > WAIT_REPORT_AFTER:
+                    self._wait_reported = True
+                    self.get_logger().warn(f'not started after {WAIT_REPORT_AFTER:g} s; waiting '
+                                           f'for: {"; ".join(awaited)}')
             elif self._ready_since is None:
                 self._ready_since = now
             elif now - self._ready_since > self.start_settle:

@@ -17,7 +17,7 @@ from typing import IO, Optional, Sequence
 from ament_index_python.packages import get_package_prefix
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
     """In the child: get SIGTERM when the process that started us dies (Linux prctl), so a
     killed `airspring run` does not leave its nodes running; and take SIGINT by default even if
     we were started with it ignored (a background job of a script), since SIGINT is how nodes
@@ -56,7 +56,7 @@ class NodeProcess:
                                       stdout=log if log is not None else subprocess.DEVNULL,
                                       stderr=subprocess.STDOUT if log is not None
                                       else subprocess.DEVNULL,
-                                      start_new_session=True, preexec_fn=_die_with_parent,
+                                      start_new_session=True, preexec_fn=die_with_parent,
                                       pass_fds=tuple(pass_fds))
         self.killed = False
 

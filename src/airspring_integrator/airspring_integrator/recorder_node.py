@@ -36,9 +36,8 @@ from airspring_integrator.bag import (KEY_SOFTWARE_VERSION, KEY_TEST_PARAMETERS,
 from airspring_integrator.status_bytes import state_and_step, status_stamp_ns
 from airspring_core import topology
 from airspring_core.topology import (DISPLACEMENT_COMMAND, EXIT_ABORTED, PRESSURE_SETPOINT,
-                                     RECORDER_COMMITTED, RECORDER_FINAL, RECORDER_MATCHED, STATUS,
-                                     TEST_PARAMETERS)
-from airspring_ros import now_ns, qos, run_node
+                                     RECORDER_COMMITTED, RECORDER_FINAL, STATUS, TEST_PARAMETERS)
+from airspring_ros import MatchReport, now_ns, qos, run_node
 
 PARAMETERS_QOS = qos(topology.PARAMETERS_QOS)
 LATCHED_QOS = qos(topology.LATCHED_QOS)  # the last 10 kept for a late reader
@@ -151,17 +150,9 @@ class Recorder(Node):
                 message_class(type_name), name,
                 self._callback(topic, type_name, qos, name), qos, raw=True)
         self.get_logger().info(f'recording {len(self._topics)} topics to {path} ({storage})')
-        self._matched_pub = self.create_publisher(String, RECORDER_MATCHED, PARAMETERS_QOS)
-        self._matched = None
-        self.create_timer(0.1, self._report_matched)
-
-    def _report_matched(self) -> None:
-        """Publish how many publishers each subscription has matched, when that changes."""
-        matched = {name: sub.get_publisher_count() for name, sub in
-                   zip((n for n, _, _ in self._topics), self._subscriptions_by_topic.values())}
-        if matched != self._matched:
-            self._matched = matched
-            self._matched_pub.publish(String(data=json.dumps(matched, sort_keys=True)))
+        # What each subscription has matched, for the integrator's start (topology.MATCHED).
+        self._match_report = MatchReport(self, topology.MATCH_REPORT,
+                                         [name for name, _, _ in self._topics])
 
     def _callback(self, topic, type_name, qos, name):
         name = _base_name(name, self._specimens)

@@ -1,8 +1,8 @@
 """The one rclpy helper of airspring: the core's graph and parameter specs as rclpy objects.
 
 Installed by airspring_msgs, which every ROS package of the workspace already depends on, so no
-package needs another for it; it imports rclpy only, never airspring_core (that would point a
-dependency the wrong way): callers pass the spec in.
+package needs another for it; it imports rclpy and std_msgs only, never airspring_core (that
+would point a dependency the wrong way): callers pass the spec in.
 
 * :func:`qos` -- an rclpy ``QoSProfile`` from an ``airspring_core.topology.QosSpec``;
 * :func:`declare` -- declare an ``airspring_core.parameters.Param`` table on a node;
@@ -10,10 +10,13 @@ dependency the wrong way): callers pass the spec in.
   (one node per process, or several in one process on one executor);
 * :func:`load_component`, :class:`LocalDelivery` -- a node class named 'module:Class', and the
   in-process delivery of chosen topics between the nodes of one process;
-* :func:`now_ns`, :func:`header_stamp` -- a node's clock now, as ns and as a header stamp, cheaply.
+* :func:`now_ns`, :func:`header_stamp` -- a node's clock now, as ns and as a header stamp, cheaply;
+* :class:`MatchReport` -- what a node's endpoints have matched, published for the integrator's
+  start condition.
 """
 import functools
 import importlib
+import json
 import sys
 import time
 from collections import deque
@@ -25,6 +28,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
 
 # Process exit codes (the same numbers as airspring_core.topology.EXIT_*).
 EXIT_OK = 0
@@ -202,6 +206,52 @@ def publish_refusal(node, publisher, refusal) -> None:
     msg.header.stamp = header_stamp(node.get_clock())
     publisher.publish(msg)
     node.get_logger().warn(f'{refusal.reason} ({refusal.rejected_messages} refused so far)')
+
+
+class MatchReport:
+    """How many endpoints each of `node`'s endpoints on `spec.topics` (or `topics`: relative
+    names, resolved in the node's namespace) has matched, as JSON on `spec.topic` (latched QoS
+    `spec.qos`), published at once and whenever it changes, checked every `period` s::
+
+        {"node": "fl/rig", "publishes": {"/fl/reaction": [2]},
+         "subscribes": {"/fl/displacement_command": [1]}}
+
+    one count per endpoint (a publisher's `get_subscription_count`, a subscription's
+    `get_publisher_count`). DDS matches a writer to a reader and the reader to the writer
+    separately: only the node itself knows its side. `spec` is an
+    airspring_core.topology.MatchReportSpec; its `node_key(name, namespace)` names the node as
+    `wait_for_nodes` does.
+    """
+
+    def __init__(self, node: Node, spec, topics: Optional[Iterable[str]] = None,
+                 period: float = 0.1):
+        self._node = node
+        self._topics = {node.resolve_topic_name(t) for t in
+                        (spec.topics if topics is None else topics)}
+        self._key = spec.node_key(node.get_name(), node.get_namespace())
+        self._pub = node.create_publisher(String, spec.topic, qos(spec.qos))
+        self._last = None
+        self.check()
+        node.create_timer(period, self.check)
+
+    def current(self) -> dict:
+        """The node's endpoints on the reported topics and what each has matched, now."""
+        publishes: Dict[str, List[int]] = {}
+        subscribes: Dict[str, List[int]] = {}
+        for pub in self._node.publishers:
+            if pub.topic_name in self._topics:
+                publishes.setdefault(pub.topic_name, []).append(pub.get_subscription_count())
+        for sub in self._node.subscriptions:
+            if sub.topic_name in self._topics:
+                subscribes.setdefault(sub.topic_name, []).append(sub.get_publisher_count())
+        return {'node': self._key, 'publishes': publishes, 'subscribes': subscribes}
+
+    def check(self) -> None:
+        """Publish the report if it changed since the last one."""
+        now = self.current()
+        if now != self._last:
+            self._last = now
+            self._pub.publish(String(data=json.dumps(now, sort_keys=True)))
 
 
 def load_component(name: str) -> Callable[[], Node]:

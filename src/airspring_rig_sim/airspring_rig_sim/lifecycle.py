@@ -22,10 +22,11 @@ waits, unconfigured, for lifecycle_msgs ChangeState requests.
 import functools
 from typing import Callable, List
 
+from airspring_core import topology
 from airspring_core.parameters import LIFECYCLE_PARAMETERS
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
-from airspring_ros import declare, qos
+from airspring_ros import MatchReport, declare, qos
 
 
 class SimLifecycleNode(LifecycleNode):
@@ -40,6 +41,8 @@ class SimLifecycleNode(LifecycleNode):
         self._owned: List = []   # (destroy, entity) made on configure
         self._inputs: List = []  # command subscriptions made on activate
         self._timers: List = []  # one-shot timers of delayed answers
+        # What its endpoints have matched, for the integrator's start (topology.MATCHED).
+        self._match_report = MatchReport(self, topology.MATCH_REPORT)
 
     # ----- subclass hooks ----------------------------------------------------------------------
     def configure(self) -> None:

@@ -13,7 +13,7 @@ from airspring_core import topology
 from airspring_core.parameters import Param
 from airspring_core.rig.rig_model import RecordedSpecimen
 from airspring_core.step_gate import IGNORED, StepGate
-from airspring_ros import declare, header_stamp, qos, run_node
+from airspring_ros import MatchReport, declare, header_stamp, qos, run_node
 
 PARAMETERS = (
     Param('replay_table', '', '', 'CSV with columns stroke_m, force_N, pressure_gauge_Pa'),
@@ -42,6 +42,8 @@ class ReplayRigNode(Node):
                                  self._on_command, qos(topology.STEP_QOS))
         self.create_subscription(PressureSetpoint, topology.PRESSURE_SETPOINT, self._on_setpoint,
                                  qos(topology.STEP_QOS))
+        # What its endpoints have matched, for the integrator's start (topology.MATCHED).
+        self._match_report = MatchReport(self, topology.MATCH_REPORT)
 
     def _on_command(self, msg: DisplacementCommand) -> None:
         # A repeat is answered again: the table lookup gives the same answer.

@@ -1,0 +1,109 @@
+"""The integrator's start condition on both ends of every step topic (topology.unmatched).
+
+DDS matches a writer to a reader and the reader to the writer separately; each node reports
+only its own side (airspring_ros.MatchReport). The reports below are those of one specimen's
+sim graph, the counts as each node's endpoints would have them.
+"""
+
+from airspring_core import topology
+
+
+def sdof_reports():
+    """Integrator, recorder, rig, bellows and pressure controller, every end matched."""
+    return {
+        'integrator': {'publishes': {'/displacement_command': [2], '/pressure_setpoint': [2],
+                                     '/status': [1]},
+                       'subscribes': {'/reaction': [1], '/pressure': [1]}},
+        'recorder': {'publishes': {'/status': [1]},
+                     'subscribes': {'/displacement_command': [1], '/pressure_setpoint': [1],
+                                    '/reaction': [1], '/pressure': [1],
+                                    '/specimen/stroke': [1], '/specimen/force': [1],
+                                    '/status': [2]}},
+        'rig': {'publishes': {'/reaction': [2], '/specimen/stroke': [2]},
+                'subscribes': {'/displacement_command': [1], '/specimen/force': [1]}},
+        'bellows': {'publishes': {'/specimen/force': [2]},
+                    'subscribes': {'/specimen/stroke': [1], '/pressure': [1]}},
+        'pressure_controller': {'publishes': {'/pressure': [3]},
+                                'subscribes': {'/pressure_setpoint': [1]}},
+    }
+
+
+def test_a_fully_matched_graph_awaits_nothing():
+    assert topology.unmatched(sdof_reports()) == []
+
+
+def test_a_rig_whose_reaction_writer_has_not_matched_the_recorder_yet_is_awaited():
+    # The integrator sees the rig's writer (its reader matched it): only the rig knows that its
+    # writer has matched 1 of the 2 readers (integrator and recorder).
+    reports = sdof_reports()
+    reports['rig']['publishes']['/reaction'] = [1]
+    assert topology.unmatched(reports) == ['rig publishes /reaction: 1 of 2 readers matched']
+
+
+def test_a_rig_whose_command_reader_has_not_matched_the_integrator_yet_is_awaited():
+    reports = sdof_reports()
+    reports['rig']['subscribes']['/displacement_command'] = [0]
+    assert topology.unmatched(reports) == [
+        'rig subscribes to /displacement_command: 0 of 1 writers matched']
+
+
+def test_every_lagging_end_is_named_in_node_order():
+    reports = sdof_reports()
+    reports['pressure_controller']['publishes']['/pressure'] = [1]  # of integrator, recorder,
+    reports['bellows']['subscribes']['/specimen/stroke'] = [0]       # bellows
+    assert topology.unmatched(reports) == [
+        'bellows subscribes to /specimen/stroke: 0 of 1 writers matched',
+        'pressure_controller publishes /pressure: 1 of 3 readers matched']
+
+
+def test_an_endpoint_of_a_node_that_does_not_report_is_not_awaited_but_counts_if_matched():
+    # A stranger's command writer matched by the rig and the recorder: more than the reports
+    # name, which is no reason to wait.
+    reports = sdof_reports()
+    reports['rig']['subscribes']['/displacement_command'] = [2]
+    reports['recorder']['subscribes']['/displacement_command'] = [2]
+    assert topology.unmatched(reports) == []
+
+
+def test_only_the_step_topics_are_awaited():
+    reports = sdof_reports()
+    reports['integrator']['publishes']['/status'] = [0]
+    reports['recorder']['subscribes']['/status'] = [0]
+    reports['rig']['publishes']['/limit_event'] = [0]
+    reports['integrator']['subscribes']['/limit_event'] = [0]
+    assert topology.unmatched(reports) == []
+
+
+def test_a_specimen_namespace_s_step_topics_are_awaited_and_its_limit_events_are_not():
+    reports = {'integrator': {'publishes': {'/fl/displacement_command': [1]},
+                              'subscribes': {'/fl/limit_event': [0]}},
+               'fl/rig': {'publishes': {'/fl/specimen/stroke': [0], '/fl/limit_event': [0]},
+                          'subscribes': {'/fl/displacement_command': [1]}},
+               'fl/bellows': {'subscribes': {'/fl/specimen/stroke': [0]}}}
+    assert topology.unmatched(reports) == [
+        'fl/bellows subscribes to /fl/specimen/stroke: 0 of 1 writers matched',
+        'fl/rig publishes /fl/specimen/stroke: 0 of 1 readers matched']
+
+
+def test_each_endpoint_of_a_node_counts_and_is_checked():
+    # Two readers of /reaction in one node: the rig's writer needs both, and the second reader
+    # that has matched nothing is named on its own.
+    reports = {'integrator': {'subscribes': {'/reaction': [1, 0]}},
+               'rig': {'publishes': {'/reaction': [1]}}}
+    assert topology.unmatched(reports) == [
+        'integrator subscribes to /reaction: 0 of 1 writers matched',
+        'rig publishes /reaction: 1 of 2 readers matched']
+
+
+def test_node_key_is_the_wait_for_nodes_name():
+    assert topology.node_key('rig', '/') == 'rig'
+    assert topology.node_key('rig', '') == 'rig'
+    assert topology.node_key('rig', '/fl') == 'fl/rig'
+    assert topology.node_key('rig', '/cell2/fl') == 'cell2/fl/rig'
+    assert topology.specimen_node('fl', 'rig') == topology.node_key('rig', '/fl')
+
+
+def test_the_step_topics_are_the_specimen_topics_but_limit_events():
+    assert set(topology.STEP_TOPICS) == set(topology.SPECIMEN_TOPICS) - {topology.LIMIT_EVENT}
+    assert len(topology.STEP_TOPICS) == 8
+    assert all(topology.TOPIC_QOS[t] == topology.STEP_QOS for t in topology.STEP_TOPICS)
