@@ -6,6 +6,7 @@ the integrator cannot tell them apart. Names are relative, so namespaces and rem
 rclpy ``QoSProfile``; ``airspring run``, the graph tests, the benchmark and the integrator's
 readiness check all read :data:`NODES` and :data:`BACKENDS`.
 """
+import json
 import re
 from dataclasses import dataclass
 from typing import Callable, Dict, List, Mapping, Tuple
@@ -18,11 +19,12 @@ STATUS = 'status'
 LIMIT_EVENT = 'limit_event'
 TEST_PARAMETERS = 'test_parameters'
 # Each node of the test reports on this topic of its namespace, as JSON whenever it changes, how
-# many endpoints each of its endpoints has matched (airspring_ros.MatchReport; not recorded):
-# DDS matches the two ends of a topic separately, and a command or answer sent while the
-# writer has not matched a reader yet never reaches that reader (volatile), so the integrator
-# starts only once both ends of every step topic have matched (:func:`unmatched`) and the
-# recorder hears every publisher of the test.
+# many endpoints each of its endpoints has matched over DDS, and whether it is active
+# (airspring_ros.MatchReport; not recorded). DDS matches the two ends of a topic separately,
+# and a command or answer sent while the writer has not matched a reader yet never reaches that
+# reader (volatile), so the integrator starts only once both ends of every step topic of the
+# reporting nodes have matched (:func:`unmatched`) and the recorder hears every publisher of
+# the test.
 MATCHED = 'matched'
 # The last step whose messages the recorder has committed to the bag (std_msgs/Int64, not
 # recorded): the integrator sends step n + 2 only once step n is committed, so a recorder that
@@ -168,14 +170,41 @@ def _is_step_topic(topic: str) -> bool:
     return any(topic == name or topic.endswith('/' + name) for name in STEP_TOPICS)
 
 
-def unmatched(reports: Mapping[str, Mapping]) -> List[str]:
-    """What is not matched yet among the step topics' endpoints of `reports` (node -> its
-    MatchReport: {'publishes': {topic: [matched readers, ...]}, 'subscribes': {topic: [matched
-    writers, ...]}}, one count per endpoint, topics fully qualified): one line per endpoint
-    that has matched fewer endpoints of the other end than the reports name; empty once every
-    writer of a step topic has matched every reader of it and the other way round. An endpoint
-    of a node that does not report (a monitor, a stranger) is not awaited; one it has matched
-    anyway counts too."""
+def read_report(data: str) -> dict:
+    """A MatchReport's JSON as a dict, checked: 'node' a string, 'publishes' and 'subscribes'
+    each {topic: [count, ...]} with at least one count per topic, counts integers >= 0,
+    'active' (when there) a bool. ValueError naming what is wrong otherwise."""
+    try:
+        report = json.loads(data)
+    except (json.JSONDecodeError, TypeError) as exc:
+        raise ValueError(f'not JSON ({exc})') from None
+    if not isinstance(report, dict) or not isinstance(report.get('node'), str):
+        raise ValueError('no "node" name')
+    for kind in ('publishes', 'subscribes'):
+        ends = report.setdefault(kind, {})
+        if not isinstance(ends, dict) or not all(
+                isinstance(t, str) and isinstance(c, list) and c
+                and all(isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in c)
+                for t, c in ends.items()):
+            raise ValueError(f'"{kind}" is not {{topic: [count >= 0, ...]}}')
+    if not isinstance(report.get('active', True), bool):
+        raise ValueError('"active" is not true or false')
+    return report
+
+
+def unmatched(reports: Mapping[str, Mapping], nodes=None) -> List[str]:
+    """What is not matched yet among the step topics' endpoints of the nodes `nodes` (default:
+    all) of `reports` (node -> its MatchReport, as :func:`read_report` returns it:
+    {'publishes': {topic: [matched readers, ...]}, 'subscribes': {topic: [matched writers,
+    ...]}, 'active': bool}, one count per endpoint, topics fully qualified): one line per
+    endpoint that has matched fewer endpoints of the other end than all the reports name, and
+    one per node that says it is not active. Empty once every writer of a step topic has
+    matched every reader of it that a report names and the other way round.
+
+    The counts are anonymous: an endpoint of a node that does not report (a stranger, `ros2
+    topic echo`) that has matched counts as well as one that does, so it can stand in for a
+    report's endpoint not matched yet.
+    """
     ends = {'publishes': {}, 'subscribes': {}}
     for report in reports.values():
         for kind, of_kind in ends.items():
@@ -183,10 +212,13 @@ def unmatched(reports: Mapping[str, Mapping]) -> List[str]:
                 of_kind[topic] = of_kind.get(topic, 0) + len(counts)
     other = {'publishes': ('subscribes', 'readers'), 'subscribes': ('publishes', 'writers')}
     out = []
-    for node in sorted(reports):
+    for node in sorted(reports if nodes is None else nodes):
+        report = reports[node]
+        if report.get('active') is False:
+            out.append(f'{node} is not active')
         for kind in ('publishes', 'subscribes'):
             opposite, noun = other[kind]
-            for topic, counts in sorted(reports[node].get(kind, {}).items()):
+            for topic, counts in sorted(report.get(kind, {}).items()):
                 need = ends[opposite].get(topic, 0)
                 if not _is_step_topic(topic):
                     continue
@@ -232,6 +264,10 @@ NODES: Dict[str, NodeSpec] = {
     # The hardware controller has no specimen topics (it drives a real regulator).
     'pressure_controller': NodeSpec(publishes=(PRESSURE, SPECIMEN_PRESSURE_SETPOINT, MATCHED),
                                     subscribes=(PRESSURE_SETPOINT, SPECIMEN_PRESSURE)),
+    # `airspring run --live`: the Foxglove live view of the step loop and its events
+    'live': NodeSpec(publishes=(MATCHED,),
+                     subscribes=(DISPLACEMENT_COMMAND, REACTION, PRESSURE_SETPOINT, PRESSURE,
+                                 STATUS, LIMIT_EVENT)),
     # (its STATUS and ABORT_REQUEST only when it cannot write the bag)
     'recorder': NodeSpec(publishes=(MATCHED, RECORDER_COMMITTED, RECORDER_FINAL, STATUS,
                                     ABORT_REQUEST),

@@ -5,6 +5,10 @@ only its own side (airspring_ros.MatchReport). The reports below are those of on
 sim graph, the counts as each node's endpoints would have them.
 """
 
+import json
+
+import pytest
+
 from airspring_core import topology
 
 
@@ -58,7 +62,8 @@ def test_every_lagging_end_is_named_in_node_order():
 
 def test_an_endpoint_of_a_node_that_does_not_report_is_not_awaited_but_counts_if_matched():
     # A stranger's command writer matched by the rig and the recorder: more than the reports
-    # name, which is no reason to wait.
+    # name, which is no reason to wait. (The counts are anonymous, so such a match can stand in
+    # for a reported one: the limit the docstring states.)
     reports = sdof_reports()
     reports['rig']['subscribes']['/displacement_command'] = [2]
     reports['recorder']['subscribes']['/displacement_command'] = [2]
@@ -107,3 +112,46 @@ def test_the_step_topics_are_the_specimen_topics_but_limit_events():
     assert set(topology.STEP_TOPICS) == set(topology.SPECIMEN_TOPICS) - {topology.LIMIT_EVENT}
     assert len(topology.STEP_TOPICS) == 8
     assert all(topology.TOPIC_QOS[t] == topology.STEP_QOS for t in topology.STEP_TOPICS)
+
+
+def test_a_reporting_node_that_is_not_awaited_counts_for_what_the_awaited_must_match():
+    # A live view's readers of /reaction and /pressure: the rig's and the pressure
+    # controller's writers must have matched them too, though the live view's own ends are
+    # not checked (it is not among `nodes`).
+    reports = sdof_reports()
+    reports['live'] = {'subscribes': {'/reaction': [0], '/pressure': [1]}}
+    awaited = [n for n in reports if n != 'live']
+    assert topology.unmatched(reports, awaited) == [
+        'pressure_controller publishes /pressure: 3 of 4 readers matched',
+        'rig publishes /reaction: 2 of 3 readers matched']
+    reports['rig']['publishes']['/reaction'] = [3]
+    reports['pressure_controller']['publishes']['/pressure'] = [4]
+    assert topology.unmatched(reports, awaited) == []
+    assert topology.unmatched(reports) == [
+        'live subscribes to /reaction: 0 of 1 writers matched']
+
+
+def test_a_node_that_is_not_active_is_awaited_even_with_every_end_matched():
+    reports = sdof_reports()
+    reports['rig']['active'] = False
+    reports['bellows']['active'] = True
+    assert topology.unmatched(reports) == ['rig is not active']
+
+
+def test_read_report_takes_a_report_and_names_what_is_wrong_with_another():
+    good = {'node': 'fl/rig', 'active': True, 'publishes': {'/fl/reaction': [2]},
+            'subscribes': {'/fl/displacement_command': [1, 0]}}
+    assert topology.read_report(json.dumps(good)) == good
+    assert topology.read_report('{"node": "live"}') == {'node': 'live', 'publishes': {},
+                                                        'subscribes': {}}
+    rig = '{"node": "rig", '
+    for data, what in (('{', 'not JSON'), ('[1]', 'no "node" name'),
+                       ('{"node": 3}', 'no "node" name'),
+                       (rig + '"publishes": 5}', '"publishes" is not'),
+                       (rig + '"subscribes": {"/reaction": []}}', '"subscribes" is not'),
+                       (rig + '"subscribes": {"/reaction": [-1]}}', '"subscribes" is not'),
+                       (rig + '"publishes": {"/reaction": [true]}}', '"publishes" is not'),
+                       (rig + '"publishes": {"/reaction": [1.5]}}', '"publishes" is not'),
+                       (rig + '"active": "yes"}', '"active" is not')):
+        with pytest.raises(ValueError, match=what):
+            topology.read_report(data)

@@ -76,7 +76,8 @@ class BridgeNode(LifecycleNode):
                                                 qos(topology.LATCHED_QOS))
         self._device_pub = self.create_publisher(String, DEVICE_TOPIC, qos(topology.LATCHED_QOS))
         # What its endpoints have matched, for the integrator's start (topology.MATCHED).
-        self._match_report = MatchReport(self, topology.MATCH_REPORT)
+        self._match_report = MatchReport(self, topology.MATCH_REPORT,
+                                         active=lambda: self._state() == 'active')
         self._deactivate_requested = False
         self._autostart = self.cfg['autostart_lifecycle']
         self._autostart_until = time.monotonic() + self.cfg['hw.connect_timeout']

@@ -36,7 +36,8 @@ SOFTWARE_VERSION = '0.1.0'
 # (without a recorder: acknowledged by every reader)
 FINAL_WAIT = 2.0
 START_SETTLE = 0.5  # [s] see IntegratorNode.start_settle
-# [s] a test not started this long after the node's start logs what it is waiting for
+# [s] a test not started this long after the node's start logs what it is waiting for (and
+# again whenever that changes)
 WAIT_REPORT_AFTER = 5.0
 
 
@@ -140,7 +141,7 @@ class IntegratorNode(Node):
                                        [name for name, _, _ in
                                         topology.recorded_topics(self._specimens)])
         self._started_at = time.monotonic()
-        self._wait_reported = False
+        self._wait_logged = None  # what the start waited for when last logged
         self.create_subscription(Int64, topology.RECORDER_COMMITTED, self._on_recorder_committed,
                                  qos(topology.PARAMETERS_QOS))
         self.create_subscription(Int64, topology.RECORDER_FINAL, self._on_recorder_final,
@@ -380,10 +381,12 @@ class IntegratorNode(Node):
         if silent:
             return [f'node {n} has not reported its endpoints ({topology.MATCHED})'
                     for n in silent]
-        reports = {n: self._reports[n] for n in reporting}
-        reports[topology.node_key(self.get_name(), self.get_namespace())] = \
-            self._own_report.current()
-        out = topology.unmatched(reports)
+        # Every report counts for what each end must match (a live view's readers too); the
+        # waited nodes' ends and this node's are checked.
+        me = topology.node_key(self.get_name(), self.get_namespace())
+        reports = {**{n: r for n, r in self._reports.items() if n in names},
+                   me: self._own_report.current()}
+        out = topology.unmatched(reports, [*reporting, me])
         if recorder:
             rec = self._recorder_matches()
             expect = topology.recorded_publishers(wait, self._specimens)
@@ -394,10 +397,11 @@ class IntegratorNode(Node):
 
     def _on_report(self, msg: String) -> None:
         try:
-            report = json.loads(msg.data)
-            self._reports[report['node']] = report
-        except (json.JSONDecodeError, KeyError, TypeError):
-            self.get_logger().warn(f'unreadable endpoint report: {msg.data!r}')
+            report = topology.read_report(msg.data)
+        except ValueError as exc:
+            self.get_logger().warn(f'endpoint report ignored ({exc}): {msg.data[:200]!r}')
+            return
+        self._reports[report['node']] = report
 
     def _tick(self) -> None:
         now = time.monotonic()
@@ -411,10 +415,11 @@ class IntegratorNode(Node):
             awaited = self._awaited()
             if awaited:
                 self._ready_since = None
-                if not self._wait_reported and now - self._started_at > WAIT_REPORT_AFTER:
-                    self._wait_reported = True
-                    self.get_logger().warn(f'not started after {WAIT_REPORT_AFTER:g} s; waiting '
-                                           f'for: {"; ".join(awaited)}')
+                if now - self._started_at > WAIT_REPORT_AFTER and awaited != self._wait_logged:
+                    when = f'not started after {WAIT_REPORT_AFTER:g} s' \
+                        if self._wait_logged is None else 'still not started'
+                    self.get_logger().warn(f'{when}; waiting for: {"; ".join(awaited)}')
+                    self._wait_logged = awaited
             elif self._ready_since is None:
                 self._ready_since = now
             elif now - self._ready_since > self.start_settle:

@@ -25,8 +25,7 @@ from typing import Optional, Sequence
 from airspring_core import auth, topology
 
 # The live view's topics: the test's step loop and its events.
-TOPICS = (topology.DISPLACEMENT_COMMAND, topology.REACTION, topology.PRESSURE_SETPOINT,
-          topology.PRESSURE, topology.STATUS, topology.LIMIT_EVENT)
+TOPICS = topology.NODES['live'].subscribes
 SERVICES = ('pause_test', 'resume_test', 'abort_test')
 DEFAULT_PORT = 8765
 DEFAULT_HOST = '127.0.0.1'
@@ -97,7 +96,7 @@ class LiveView:
         import foxglove
         from std_srvs.srv import Trigger
 
-        from airspring_ros import qos
+        from airspring_ros import MatchReport, qos
 
         self.node = node
         self._token = token
@@ -113,6 +112,9 @@ class LiveView:
                                        data=json.dumps(schema).encode()))
             node.create_subscription(cls, topic, self._forward(topic),
                                      qos(topology.TOPIC_QOS[topic]))
+        # What its readers have matched: the test starts once the rig's writers have matched
+        # them too (topology.MATCHED), so they do not stand in for the integrator's.
+        self._match_report = MatchReport(node, topology.MATCH_REPORT)
         services = []
         capabilities = []
         if token is not None:

@@ -17,19 +17,22 @@ from typing import IO, Optional, Sequence
 from ament_index_python.packages import get_package_prefix
 
 
+try:  # loaded here, in the parent: a child between fork and exec only calls prctl
+    import ctypes
+    _PRCTL = ctypes.CDLL('libc.so.6', use_errno=True).prctl
+except OSError:  # pragma: no cover - not Linux
+    _PRCTL = None
+PR_SET_PDEATHSIG = 1
+
+
 def die_with_parent() -> None:
     """In the child: get SIGTERM when the process that started us dies (Linux prctl), so a
     killed `airspring run` does not leave its nodes running; and take SIGINT by default even if
     we were started with it ignored (a background job of a script), since SIGINT is how nodes
     are stopped cleanly."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
-    try:
-        import ctypes
-
-        PR_SET_PDEATHSIG = 1
-        ctypes.CDLL('libc.so.6', use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-    except OSError:  # pragma: no cover - not Linux
-        pass
+    if _PRCTL is not None:
+        _PRCTL(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
 def executable(package: str, name: str) -> pathlib.Path:

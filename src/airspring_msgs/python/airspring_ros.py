@@ -210,25 +210,29 @@ def publish_refusal(node, publisher, refusal) -> None:
 
 class MatchReport:
     """How many endpoints each of `node`'s endpoints on `spec.topics` (or `topics`: relative
-    names, resolved in the node's namespace) has matched, as JSON on `spec.topic` (latched QoS
-    `spec.qos`), published at once and whenever it changes, checked every `period` s::
+    names, resolved in the node's namespace) has matched over DDS, and, with `active`, whether
+    the node is active (a lifecycle node serves commands only then), as JSON on `spec.topic`
+    (latched QoS `spec.qos`), published at once and whenever it changes, checked every
+    `period` s::
 
-        {"node": "fl/rig", "publishes": {"/fl/reaction": [2]},
+        {"node": "fl/rig", "active": true, "publishes": {"/fl/reaction": [2]},
          "subscribes": {"/fl/displacement_command": [1]}}
 
     one count per endpoint (a publisher's `get_subscription_count`, a subscription's
-    `get_publisher_count`). DDS matches a writer to a reader and the reader to the writer
-    separately: only the node itself knows its side. `spec` is an
+    `get_publisher_count`: DDS's own, without what a LocalDelivery of the process adds for its
+    in-process deliveries, which need no matching). DDS matches a writer to a reader and the
+    reader to the writer separately: only the node itself knows its side. `spec` is an
     airspring_core.topology.MatchReportSpec; its `node_key(name, namespace)` names the node as
     `wait_for_nodes` does.
     """
 
     def __init__(self, node: Node, spec, topics: Optional[Iterable[str]] = None,
-                 period: float = 0.1):
+                 active: Optional[Callable[[], bool]] = None, period: float = 0.1):
         self._node = node
         self._topics = {node.resolve_topic_name(t) for t in
                         (spec.topics if topics is None else topics)}
         self._key = spec.node_key(node.get_name(), node.get_namespace())
+        self._active = active
         self._pub = node.create_publisher(String, spec.topic, qos(spec.qos))
         self._last = None
         self.check()
@@ -238,13 +242,19 @@ class MatchReport:
         """The node's endpoints on the reported topics and what each has matched, now."""
         publishes: Dict[str, List[int]] = {}
         subscribes: Dict[str, List[int]] = {}
+        # (the class's methods: LocalDelivery patches an instance's counts)
         for pub in self._node.publishers:
             if pub.topic_name in self._topics:
-                publishes.setdefault(pub.topic_name, []).append(pub.get_subscription_count())
+                publishes.setdefault(pub.topic_name, []).append(
+                    type(pub).get_subscription_count(pub))
         for sub in self._node.subscriptions:
             if sub.topic_name in self._topics:
-                subscribes.setdefault(sub.topic_name, []).append(sub.get_publisher_count())
-        return {'node': self._key, 'publishes': publishes, 'subscribes': subscribes}
+                subscribes.setdefault(sub.topic_name, []).append(
+                    type(sub).get_publisher_count(sub))
+        report = {'node': self._key, 'publishes': publishes, 'subscribes': subscribes}
+        if self._active is not None:
+            report['active'] = bool(self._active())
+        return report
 
     def check(self) -> None:
         """Publish the report if it changed since the last one."""
@@ -284,8 +294,9 @@ class LocalDelivery:
     at most every so often in between; the bag still has every one).
 
     A publisher's `get_subscription_count` counts the local subscribers too, and a removed
-    subscription's `get_publisher_count` the local publishers, so that a readiness check sees
-    the same graph as with DDS delivery.
+    subscription's `get_publisher_count` the local publishers, so that the integrator's check
+    of its own endpoints sees the same graph as with DDS delivery. (A MatchReport reports
+    DDS's own counts: what it says each end has matched over DDS.)
 
     Delivery to the local subscribers is in publication order and after the publishing
     callback has returned, as DDS delivers: a publication queues the local callbacks, and

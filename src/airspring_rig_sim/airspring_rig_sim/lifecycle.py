@@ -6,9 +6,9 @@ bridge's nodes do, so both backends are brought up alike:
 * configure: build the models from the parameters (a fresh actuator, regulator, interlock and
   step gate), create the lifecycle publishers and the subscriptions to the other sim nodes'
   topics; a model that refuses its parameters fails the transition with the reason logged;
-* activate: create the subscriptions to the integrator's commands (as the bridge does, so the
-  integrator's readiness check waits for an active node on both backends) and enable the
-  publishers; only now is anything answered or moved;
+* activate: create the subscriptions to the integrator's commands (as the bridge does) and
+  enable the publishers; only now is anything answered or moved. The node's MatchReport says
+  whether it is active, and the integrator starts only with active nodes, on both backends;
 * deactivate: destroy the command subscriptions, cancel the delayed answers, disable the
   publishers; a message that still arrives on a sim topic is dropped, never applied;
 * cleanup / shutdown: destroy the publishers and subscriptions, drop the models.
@@ -42,7 +42,8 @@ class SimLifecycleNode(LifecycleNode):
         self._inputs: List = []  # command subscriptions made on activate
         self._timers: List = []  # one-shot timers of delayed answers
         # What its endpoints have matched, for the integrator's start (topology.MATCHED).
-        self._match_report = MatchReport(self, topology.MATCH_REPORT)
+        self._match_report = MatchReport(self, topology.MATCH_REPORT,
+                                         active=lambda: self.active)
 
     # ----- subclass hooks ----------------------------------------------------------------------
     def configure(self) -> None:
