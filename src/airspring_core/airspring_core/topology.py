@@ -268,11 +268,25 @@ NODES: Dict[str, NodeSpec] = {
     'live': NodeSpec(publishes=(MATCHED,),
                      subscribes=(DISPLACEMENT_COMMAND, REACTION, PRESSURE_SETPOINT, PRESSURE,
                                  STATUS, LIMIT_EVENT)),
+    # `airspring run`'s own node: the progress shown, the operator's abort (MONITOR)
+    'airspring_run': NodeSpec(publishes=(ABORT_REQUEST, MATCHED), subscribes=(STATUS,)),
     # (its STATUS and ABORT_REQUEST only when it cannot write the bag)
     'recorder': NodeSpec(publishes=(MATCHED, RECORDER_COMMITTED, RECORDER_FINAL, STATUS,
                                     ABORT_REQUEST),
                          subscribes=tuple(name for name, _, _ in RECORDED_TOPICS)),
 }
+
+# The node of `airspring run` itself, which shows the test's progress: the integrator waits for
+# it, so that even a short test's progress and end are shown.
+MONITOR = 'airspring_run'
+
+
+def status_readers(nodes) -> int:
+    """How many of the nodes named (as `wait_for_nodes` names them) read the test's status:
+    the integrator's status writer must have matched them all before the test starts."""
+    return sum(1 for n in nodes if n.rpartition('/')[2] in NODES
+               and STATUS in NODES[n.rpartition('/')[2]].subscribes)
+
 
 # What the rig side of every backend (sim, replay, hw) publishes back to the integrator.
 RIG_SIDE_PUBLISHES = (REACTION, PRESSURE)

@@ -155,3 +155,12 @@ def test_read_report_takes_a_report_and_names_what_is_wrong_with_another():
                        (rig + '"active": "yes"}', '"active" is not')):
         with pytest.raises(ValueError, match=what):
             topology.read_report(data)
+
+
+def test_the_status_writer_must_match_every_waited_node_that_reads_the_status():
+    # The recorder, a live view and `airspring run`'s monitor read it; the rig-side nodes and
+    # a test's own probe (not a node of the graph's table) do not count.
+    assert topology.status_readers(['rig', 'bellows', 'pressure_controller']) == 0
+    assert topology.status_readers(['rig', 'recorder', 'probe']) == 1
+    assert topology.status_readers(['fl/rig', 'fr/rig', 'recorder', 'live',
+                                    topology.MONITOR]) == 3

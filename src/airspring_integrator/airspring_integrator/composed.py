@@ -63,14 +63,17 @@ def deliver_locally(nodes) -> LocalDelivery:
     """`topology.COMPOSED_LOCAL_TOPICS` in-process between all the nodes, the integrator's
     included; with the recorder among them, to it too, with the recorder's commit and final
     reports in process, the status thinned on DDS (`StatusThinning`) and, when every node the
-    integrator waits for is in the process (no live view apart), the test started as soon as
-    its peers are ready (no settling time for other processes' endpoints)."""
+    integrator waits for is in the process (no live view apart; `airspring run`'s monitor
+    aside), the test started as soon as its peers are ready (no settling time for other
+    processes' endpoints)."""
     from airspring_integrator.integrator_node import IntegratorNode
     from airspring_integrator.recorder_node import Recorder
     recorders = [n for n in nodes if isinstance(n, Recorder)]
     if not recorders:
         return LocalDelivery(nodes, topology.COMPOSED_LOCAL_TOPICS)
-    here = {node.get_name() for node in nodes}
+    # (`airspring run`'s monitor is elsewhere, but only reads the status, and the integrator
+    # checks that its status writer has matched it)
+    here = {node.get_name() for node in nodes} | {topology.MONITOR}
     for node in nodes:
         if isinstance(node, IntegratorNode) and all(n in here for n in node.wait_for):
             node.start_settle = 0.0  # every peer is here: nothing else has to match first

@@ -368,7 +368,7 @@ class IntegratorNode(Node):
         wait = set(self._wait_for)
         recorder = 'recorder' in wait
         node = topology.specimen_node
-        own = self._status_pub.get_subscription_count() >= recorder and all(
+        own = self._status_pub.get_subscription_count() >= topology.status_readers(wait) and all(
             cmd.get_subscription_count() >= (node(s, 'rig') in wait) + recorder
             and sp.get_subscription_count() >= (node(s, 'pressure_controller') in wait) + recorder
             and r.get_publisher_count() >= 1 and p.get_publisher_count() >= 1

@@ -280,12 +280,12 @@ class _Monitor:
         from std_srvs.srv import Trigger
 
         from airspring_core import topology
-        from airspring_ros import qos
+        from airspring_ros import MatchReport, qos
 
         self._rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('airspring_run', context=self.context)
+        self.node = rclpy.create_node(topology.MONITOR, context=self.context)
         # The events executor: a status every step wakes this process, and the single-threaded
         # executor rebuilt its wait set for each one (most of this process's CPU per step).
         self.executor = _events_executor(self.context)
@@ -299,6 +299,10 @@ class _Monitor:
         # or when asked for (`last`).
         self.node.create_subscription(TestStatus, topology.STATUS, self._on_status,
                                       qos(topology.STATUS_QOS), raw=True)
+        # The integrator waits for this node's report and for its status reader to be matched
+        # (which its own writer's count shows). One report: a timer here would be one more
+        # callback for the operator's Ctrl-C to land in (run's SIGINT handler raises there).
+        self._match_report = MatchReport(self.node, topology.MATCH_REPORT, period=None)
         self._abort = self.node.create_client(Trigger, 'abort_test')
         self._status_pub = None
         self._request_pub = None
@@ -698,8 +702,9 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
                       flush=True)
             progress = _printer(n_steps) if not quiet else (lambda msg: None)
             monitor = _Monitor(progress)
-            # The live view is waited for too: its endpoints match before the test starts.
-            waited = names + ['live'] * (live is not None)
+            # The live view and this process's monitor are waited for too: their endpoints match
+            # before the test starts, so even a short test's progress is shown.
+            waited = names + ['live'] * (live is not None) + [topology.MONITOR]
             integrator = start(*integrator_exe, '-p', f'wait_for_nodes:={",".join(waited)}',
                                *(recorder_args if record_in_process else ()))
             checked = -float('inf')

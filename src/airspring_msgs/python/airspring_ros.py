@@ -213,7 +213,7 @@ class MatchReport:
     names, resolved in the node's namespace) has matched over DDS, and, with `active`, whether
     the node is active (a lifecycle node serves commands only then), as JSON on `spec.topic`
     (latched QoS `spec.qos`), published at once and whenever it changes, checked every
-    `period` s::
+    `period` s (None: only when the caller calls `check`)::
 
         {"node": "fl/rig", "active": true, "publishes": {"/fl/reaction": [2]},
          "subscribes": {"/fl/displacement_command": [1]}}
@@ -227,7 +227,7 @@ class MatchReport:
     """
 
     def __init__(self, node: Node, spec, topics: Optional[Iterable[str]] = None,
-                 active: Optional[Callable[[], bool]] = None, period: float = 0.1):
+                 active: Optional[Callable[[], bool]] = None, period: Optional[float] = 0.1):
         self._node = node
         self._topics = {node.resolve_topic_name(t) for t in
                         (spec.topics if topics is None else topics)}
@@ -236,7 +236,8 @@ class MatchReport:
         self._pub = node.create_publisher(String, spec.topic, qos(spec.qos))
         self._last = None
         self.check()
-        node.create_timer(period, self.check)
+        if period is not None:  # (None: this first report only, or `check` when the caller asks)
+            node.create_timer(period, self.check)
 
     def current(self) -> dict:
         """The node's endpoints on the reported topics and what each has matched, now."""
