@@ -20,12 +20,14 @@ _claim = None
 
 def pytest_configure(config):
     global _claim
-    from airspring_integrator.isolation import claim_domain
+    from airspring_integrator.isolation import claim_domain, with_profile
 
     _claim = claim_domain()
     os.environ['ROS_DOMAIN_ID'] = str(_claim.domain_id)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+    # Fast DDS re-announcing every 0.5 s, as in `airspring run` (isolation.DISCOVERY_PROFILE)
+    os.environ.update(with_profile(dict(os.environ)))
     # airspring_msgs/TestStatus is a message, not a test class.
     from airspring_msgs.msg import TestStatus
     TestStatus.__test__ = False

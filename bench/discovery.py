@@ -29,6 +29,16 @@ Set-ups (docs/lab-network.md):
 The last line of output is one JSON object: per set-up the repeats' figures, their median and
 maximum (and, two-hosts, the bytes that crossed the veth), the load average before the first
 and after the last repeat, and `cpus`.
+
+Peers (`--peers N`, N > 2; one host): N processes started 50 ms apart, as `airspring run`
+starts a test's nodes, each with a publisher and a subscription on one topic, each waiting
+until both have matched all N (its own included). Per repeat: the time from the first start to
+every process matched (`start_to_all_matched`) and from the last process's node to then
+(`last_node_to_all_matched`). `--profile none` runs them without airspring's Fast DDS profile
+(isolation.DISCOVERY_PROFILE: a participant re-announces itself every 0.5 s, not every 3 s):
+
+    python bench/discovery.py --peers 6 --repeats 5 --profile airspring
+    python bench/discovery.py --peers 6 --repeats 5 --profile none
 """
 
 import argparse
@@ -76,6 +86,57 @@ def role(kind: str, seconds: float) -> None:
     print(json.dumps(times), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
+
+
+def mesh_role(peers: int, seconds: float) -> None:
+    """One of `peers` processes: a publisher and a subscription on `discovery_mesh`, until both
+    have matched all `peers` (or `seconds`); print one JSON line of the times, then wait for
+    stdin to close (the others still count this process)."""
+    import rclpy
+    from std_msgs.msg import UInt32
+    rclpy.init()
+    node = rclpy.create_node(f'discovery_mesh_{os.getpid()}')
+    pub = node.create_publisher(UInt32, 'discovery_mesh', 10)
+    sub = node.create_subscription(UInt32, 'discovery_mesh', lambda m: None, 10)
+    times = {'process': T0, 'node': time.time()}
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        if pub.get_subscription_count() >= peers and sub.get_publisher_count() >= peers:
+            times['matched'] = time.time()
+            break
+        time.sleep(0.002)
+    print(json.dumps(times), flush=True)
+    sys.stdin.read()
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def mesh_repeat(peers: int, seconds: float, profile: bool) -> dict:
+    from airspring_integrator.isolation import PROFILE_VARIABLES, claim_domain
+    claim = claim_domain()
+    try:
+        env = claim.env(localhost_only=True)
+        env.pop('ROS_STATIC_PEERS', None)
+        if not profile:
+            env = {k: v for k, v in env.items() if k not in PROFILE_VARIABLES}
+        t0 = time.time()
+        procs = []
+        for _ in range(peers):
+            procs.append(subprocess.Popen([sys.executable, __file__, '--role', 'mesh', '--peers',
+                                           str(peers), '--seconds', str(seconds)], env=env,
+                                          stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                          text=True))
+            time.sleep(0.05)
+        times = [json.loads(p.stdout.readline()) for p in procs]
+        for p in procs:
+            p.communicate(timeout=30)
+    finally:
+        claim.release()
+    if any('matched' not in t for t in times):
+        return {'matched': False, 'times': times}
+    last = max(t['matched'] for t in times)
+    return {'matched': True, 'start_to_all_matched': last - t0,
+            'last_node_to_all_matched': last - max(t['node'] for t in times)}
 
 
 def sh(*cmd, check=True):
@@ -172,11 +233,21 @@ def main():
                         help='give up on a repeat after this long [s]')
     parser.add_argument('--stagger', type=float, default=0.0,
                         help='start the listener this long after the talker [s] (default 0)')
-    parser.add_argument('--role', choices=('talk', 'listen'), help=argparse.SUPPRESS)
+    parser.add_argument('--peers', type=int, default=2,
+                        help='more than 2: that many processes on this host, all matched to '
+                             'all (the peers set-up; see above)')
+    parser.add_argument('--profile', choices=('airspring', 'none'), default='airspring',
+                        help="with --peers: airspring's Fast DDS profile or none")
+    parser.add_argument('--role', choices=('talk', 'listen', 'mesh'), help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.role == 'mesh':
+        mesh_role(args.peers, args.seconds)
+        return
     if args.role:
         role(args.role, args.seconds)
         return
+    if args.peers > 2:
+        return mesh_main(args)
     setups = args.setup.split(',')
     if 'two-hosts' in setups and os.geteuid() != 0:
         raise SystemExit('two-hosts needs root (network namespaces); use --setup one-host')
@@ -214,6 +285,33 @@ def main():
                 summary[key + '_median'] = round(statistics.median(values), 4)
                 summary[key + '_max'] = round(max(values), 4)
         result[setup] = summary
+    result['loadavg_end'] = os.getloadavg()
+    print(json.dumps(result))
+
+
+def mesh_main(args) -> None:
+    result = {'cpus': os.cpu_count(), 'date': time.strftime('%Y-%m-%d %H:%M'),
+              'peers': args.peers, 'profile': args.profile, 'repeats': args.repeats,
+              'loadavg_start': os.getloadavg()}
+    print(f'load average at start: {result["loadavg_start"]}', flush=True)
+    runs = []
+    for n in range(args.repeats):
+        r = mesh_repeat(args.peers, args.seconds, args.profile == 'airspring')
+        runs.append(r)
+        if r['matched']:
+            print(f'{args.peers} peers, profile {args.profile}, #{n + 1}: start->all matched '
+                  f'{r["start_to_all_matched"]:.3f} s, last node->all matched '
+                  f'{r["last_node_to_all_matched"]:.3f} s', flush=True)
+        else:
+            print(f'#{n + 1}: not all matched within {args.seconds} s', flush=True)
+    ok = [r for r in runs if r['matched']]
+    result['unmatched'] = len(runs) - len(ok)
+    for key in ('start_to_all_matched', 'last_node_to_all_matched'):
+        values = [r[key] for r in ok]
+        result[key] = [round(v, 4) for v in values]
+        if values:
+            result[key + '_median'] = round(statistics.median(values), 4)
+            result[key + '_max'] = round(max(values), 4)
     result['loadavg_end'] = os.getloadavg()
     print(json.dumps(result))
 

@@ -8,11 +8,12 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    package_data={package_name: ['cases/*.yaml', 'cases/*.csv']},
+    package_data={package_name: ['cases/*.yaml', 'cases/*.csv', 'fastdds.xml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/cases', glob(package_name + '/cases/*')),
+        ('share/' + package_name, [package_name + '/fastdds.xml']),
         # The `airspring` command: installed as it is, not through a console_scripts or
         # develop wrapper (those import importlib.metadata or pkg_resources first; see it).
         ('lib/' + package_name, ['scripts/airspring']),

@@ -3,7 +3,8 @@
 `claim_domain()` takes an exclusive `flock` on /tmp/airspring-domains/<id>.lock for the first free
 id of 1..232 (Fast DDS accepts 0..232; 0 is left to whatever else runs on the machine) and holds it
 for as long as the returned object lives; the lock disappears with the process, even on SIGKILL.
-Discovery is restricted to localhost unless the caller asks otherwise.
+Discovery is restricted to localhost unless the caller asks otherwise, and every participant
+re-announces itself every 0.5 s instead of Fast DDS's 3 s (`DISCOVERY_PROFILE`; `with_profile`).
 """
 
 import fcntl
@@ -16,6 +17,24 @@ LOCK_DIR = pathlib.Path(os.environ.get('AIRSPRING_DOMAIN_LOCK_DIR', '/tmp/airspr
 FIRST_DOMAIN = 1
 LAST_DOMAIN = 232
 
+# airspring's Fast DDS participant profile (its comment says what it sets and why), installed
+# as share/airspring_integrator/fastdds.xml too, for lab hosts.
+DISCOVERY_PROFILE = pathlib.Path(__file__).resolve().with_name('fastdds.xml')
+# What makes Fast DDS 2.14 load a profile of its own: the variable it reads (and the one Fast
+# DDS 3 reads), or the default file in the working directory.
+PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+DEFAULT_PROFILE_FILE = 'DEFAULT_FASTRTPS_PROFILES.xml'
+
+
+def with_profile(env: dict, cwd: Optional[str] = None) -> dict:
+    """`env` with FASTRTPS_DEFAULT_PROFILES_FILE set to `DISCOVERY_PROFILE`, unless it names a
+    profile already (a lab's own, which is left as it is) or `cwd` (default: this process's)
+    holds a DEFAULT_FASTRTPS_PROFILES.xml, which Fast DDS would load instead."""
+    if any(env.get(k) for k in PROFILE_VARIABLES) or \
+            pathlib.Path(cwd or os.getcwd(), DEFAULT_PROFILE_FILE).exists():
+        return env
+    return dict(env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DISCOVERY_PROFILE))
+
 
 @dataclass
 class DomainClaim:
@@ -25,8 +44,9 @@ class DomainClaim:
     _fd: int
 
     def env(self, localhost_only: bool = True, base: Optional[dict] = None) -> dict:
-        """An environment for child processes on this domain."""
-        env = dict(os.environ if base is None else base)
+        """An environment for child processes on this domain, with airspring's discovery
+        profile (`with_profile`)."""
+        env = with_profile(dict(os.environ if base is None else base))
         env['ROS_DOMAIN_ID'] = str(self.domain_id)
         if localhost_only:
             env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'

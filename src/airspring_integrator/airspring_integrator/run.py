@@ -630,8 +630,11 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
     env.update(extra_env or {})
     print(f'airspring: run directory {out}, ROS domain {claim.domain_id}, bag {bag_path}',
           file=sys.stderr, flush=True)
-    saved_env = {k: os.environ.get(k) for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')}
-    os.environ.update({k: env[k] for k in saved_env})
+    # (this process's monitor too: its participant is made with these, the profile included,
+    # unless this process made one before)
+    saved_env = {k: os.environ.get(k) for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
+                                                'FASTRTPS_DEFAULT_PROFILES_FILE')}
+    os.environ.update({k: env[k] for k in saved_env if k in env})
     resume_pressures = None
     if params.get('resume_from') and params.get('structure', 'sdof') != 'sdof':
         from airspring_integrator.bag import specimen_series
