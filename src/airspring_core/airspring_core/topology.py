@@ -9,7 +9,7 @@ readiness check all read :data:`NODES` and :data:`BACKENDS`.
 import json
 import re
 from dataclasses import dataclass
-from typing import Callable, Dict, List, Mapping, Tuple
+from typing import Callable, Dict, List, Mapping, Optional, Tuple
 
 DISPLACEMENT_COMMAND = 'displacement_command'
 REACTION = 'reaction'
@@ -281,11 +281,16 @@ NODES: Dict[str, NodeSpec] = {
 MONITOR = 'airspring_run'
 
 
+def node_spec(name: str) -> Optional[NodeSpec]:
+    """The NodeSpec of a node named as `wait_for_nodes` names it ('fl/rig' is a rig), or None
+    for a node that is not one of the graph's (it does not report its endpoints)."""
+    return NODES.get(name.rpartition('/')[2])
+
+
 def status_readers(nodes) -> int:
     """How many of the nodes named (as `wait_for_nodes` names them) read the test's status:
     the integrator's status writer must have matched them all before the test starts."""
-    return sum(1 for n in nodes if n.rpartition('/')[2] in NODES
-               and STATUS in NODES[n.rpartition('/')[2]].subscribes)
+    return sum(1 for n in nodes if node_spec(n) is not None and STATUS in node_spec(n).subscribes)
 
 
 # What the rig side of every backend (sim, replay, hw) publishes back to the integrator.

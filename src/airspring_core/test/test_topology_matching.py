@@ -164,3 +164,12 @@ def test_the_status_writer_must_match_every_waited_node_that_reads_the_status():
     assert topology.status_readers(['rig', 'recorder', 'probe']) == 1
     assert topology.status_readers(['fl/rig', 'fr/rig', 'recorder', 'live',
                                     topology.MONITOR]) == 3
+
+
+def test_a_waited_node_is_known_by_its_base_name():
+    # a corner's rig is a rig; a name outside the graph's table has no spec (it never reports)
+    assert topology.node_spec('fl/rig') is topology.NODES['rig']
+    assert topology.node_spec('rig') is topology.NODES['rig']
+    assert topology.node_spec('cell2/fl/recorder') is topology.NODES['recorder']
+    assert topology.node_spec('probe') is None
+    assert topology.node_spec('fl/rig_side') is None

@@ -376,7 +376,7 @@ class IntegratorNode(Node):
                                         self._reaction_subs, self._pressure_subs))
         if not own:
             return ['the integrator\'s own commands and answers are not matched yet']
-        reporting = [n for n in self._wait_for if n.rpartition('/')[2] in topology.NODES]
+        reporting = [n for n in self._wait_for if topology.node_spec(n) is not None]
         silent = [n for n in reporting if n not in self._reports]
         if silent:
             return [f'node {n} has not reported its endpoints ({topology.MATCHED})'

@@ -596,6 +596,21 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
         lock.release()
 
 
+def _import_plots_early() -> None:
+    """Import report.png's plotting (matplotlib: about 1.2 s of CPU on this project's machine) in
+    a thread while the nodes start and the test runs, so that the report at the end does not
+    wait for it. Started after the nodes' processes, so that no fork happens during it but a
+    restart's. An import that fails here fails again, and is reported, where the report needs it."""
+    import threading
+
+    def load():
+        try:
+            import airspring_integrator.plots  # noqa: F401
+        except Exception:  # (the report's own import raises it, with the summary kept)
+            pass
+    threading.Thread(target=load, name='airspring-import-plots', daemon=True).start()
+
+
 def _make_run_dir(out: pathlib.Path) -> pathlib.Path:
     """Create `out` (or `out-1`, `out-2`, ... if a run started in the same second has it)."""
     base, n = out, 1
@@ -710,6 +725,8 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
             waited = names + ['live'] * (live is not None) + [topology.MONITOR]
             integrator = start(*integrator_exe, '-p', f'wait_for_nodes:={",".join(waited)}',
                                *(recorder_args if record_in_process else ()))
+            if plot:
+                _import_plots_early()
             checked = -float('inf')
             while integrator.poll() is None:
                 monitor.spin(0.1)
