@@ -48,6 +48,10 @@ requests per step the simulator served, counted by the server and logged with ea
 (steady state: first move to last). Hardware composed: the same with `--compose` (the
 integrator and both bridge nodes in one process).
 
+No run draws report.png (`plot=False`, `--no-plot`): `airspring run`'s process does nothing but
+the test's monitor while the steps are timed (it would otherwise import the plotting while the
+test runs; run._import_plots_early).
+
 The kinds alternate (graph, composed, baseline, limit, hw, hw_composed, graph, ...), each on its
 own ROS domain; the load average is recorded at the start of each run. The last line of output
 is one JSON object: graph_steps_per_s, composed_steps_per_s, baseline_steps_per_s,
@@ -55,7 +59,10 @@ limit_round_trips_per_s, hw_steps_per_s, hw_composed_steps_per_s (medians),
 hw_requests_per_step, hw_composed_requests_per_step, ratio (graph/baseline of the medians),
 composed_over_limit, with --specimens 4 specimens1_steps_per_s, specimens4_steps_per_s and
 specimens4_over_1, the per-run figures, min/max, the <kind>_loadavg_start of each run,
-per-pair ratios, the load averages and the machine. Only what was run and measured is in it.
+per-pair ratios, the load averages and the machine, with python_loop_ms_start and
+python_loop_ms_end: the thread CPU time of a fixed pure-Python loop at the start and the end
+(`python_speed`), which says how fast this machine ran Python then. Only what was run and
+measured is in it.
 """
 
 import argparse
@@ -497,7 +504,7 @@ def run_hw(steps: int, workdir: pathlib.Path, regmap: str = '', compose: bool = 
     try:
         p = config.test_parameters(HW_CASE, extra={'hw.port': port, 'hw.map': regmap})
         p['duration'] = steps * p['dt']
-        summary = runmod.run(p, backend='hw', quiet=True, compose=compose)
+        summary = runmod.run(p, backend='hw', quiet=True, compose=compose, plot=False)
     finally:
         os.chdir(cwd)
         _stop(proc)
@@ -524,7 +531,8 @@ def run_graph(steps: int, dt: float, damping: float, workdir: pathlib.Path,
     cwd = os.getcwd()
     os.chdir(workdir)
     try:
-        summary = runmod.run(graph_params(steps, dt, damping), quiet=True, compose=compose)
+        summary = runmod.run(graph_params(steps, dt, damping), quiet=True, compose=compose,
+                             plot=False)
     finally:
         os.chdir(cwd)
     if summary.get('exit_code') != 0 or summary.get('final_state') != 'DONE':
@@ -545,6 +553,21 @@ def run_specimens(n: int, steps: int, workdir: pathlib.Path, compose: bool = Fal
 # The graph's case: a 1 ms step and about critical virtual damping, so that nothing trips.
 DT = 0.001  # [s]
 DAMPING = 6500.0  # [N s/m]
+
+
+def python_speed(n: int = 2_000_000, repeats: int = 3) -> float:
+    """This machine's speed at pure Python now: the least thread CPU time [ms] of `repeats`
+    runs of a fixed loop (`n` additions). A shared or throttled host can run the same code two or
+    three times slower from one hour to the next; this figure, taken next to the others, tells
+    such a machine from a slower graph."""
+    best = float('inf')
+    for _ in range(repeats):
+        t0 = time.thread_time()
+        total = 0
+        for i in range(n):
+            total += i
+        best = min(best, time.thread_time() - t0)
+    return round(best * 1e3, 1)
 
 
 def spread(values):
@@ -596,6 +619,9 @@ def main(argv=None) -> int:
         ap.error(f'--only: unknown kind {unknown[0]!r} (known: {", ".join(known)})')
     kinds = [k for k in known if k in only]
     load0 = os.getloadavg()  # other processes on the machine make every figure noisier
+    speed0 = python_speed()
+    print(f'python_loop_ms at start: {speed0} (a fixed pure-Python loop; see python_speed)',
+          flush=True)
     rates = {k: [] for k in kinds}
     loads = {k: [] for k in kinds}
     hw_requests = {}
@@ -636,7 +662,8 @@ def main(argv=None) -> int:
            'baseline_recorder': args.baseline_recorder, 'status_every': args.status_every,
            'monitor': not args.no_monitor,
            'cpus': os.cpu_count(), 'python': platform.python_version(),
-           'date': time.strftime('%Y-%m-%d %H:%M'), 'loadavg_start': load0}
+           'date': time.strftime('%Y-%m-%d %H:%M'), 'loadavg_start': load0,
+           'python_loop_ms_start': speed0}
     if args.specimens:
         out['specimens_steps'] = args.specimens_steps
     for kind in kinds:
@@ -672,6 +699,7 @@ def main(argv=None) -> int:
         print(f'specimens 4/1, composed corners: {out["specimens4_composed_over_1"]:.2f} '
               '(goal >= 0.5)')
     out['loadavg_end'] = os.getloadavg()
+    out['python_loop_ms_end'] = python_speed()
     print(json.dumps(out))
     return 0
 

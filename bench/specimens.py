@@ -25,11 +25,12 @@ CASES = {'one_corner': 'quarter-car-iso8608-C', 'four_corner': 'full-car-bump'}
 
 
 def steps_per_second(case: str, steps: int, cwd: str, compose: bool = False) -> float:
-    """One `airspring run` of `case` for `steps` steps of 1 ms (`--compose` with `compose`);
-    its summary's steps/s."""
+    """One `airspring run` of `case` for `steps` steps of 1 ms (`--compose` with `compose`;
+    `--no-plot`: nothing but the test in its process while the steps are timed); its summary's
+    steps/s."""
     out = subprocess.run(['airspring', 'run', '--case', case, '--set', f'duration={steps / 1000}',
                           '--set', 'road=bump', '--set', 'bump_start=3.2', '--bag',
-                          os.path.join(cwd, f'{case}-bag'), '--json']
+                          os.path.join(cwd, f'{case}-bag'), '--json', '--no-plot']
                          + (['--compose'] if compose else []),
                          capture_output=True, text=True, timeout=600, cwd=cwd)
     if out.returncode != 0:
