@@ -112,13 +112,14 @@ def mesh_role(peers: int, seconds: float) -> None:
 
 
 def mesh_repeat(peers: int, seconds: float, profile: bool) -> dict:
-    from airspring_integrator.isolation import PROFILE_VARIABLES, claim_domain
+    from airspring_integrator.isolation import DISCOVERY_PROFILE, PROFILE_VARIABLE, claim_domain
     claim = claim_domain()
     try:
         env = claim.env(localhost_only=True)
         env.pop('ROS_STATIC_PEERS', None)
-        if not profile:
-            env = {k: v for k, v in env.items() if k not in PROFILE_VARIABLES}
+        env.pop(PROFILE_VARIABLE, None)
+        if profile:  # the package's, even where a lab's own is set
+            env[PROFILE_VARIABLE] = str(DISCOVERY_PROFILE)
         t0 = time.time()
         procs = []
         for _ in range(peers):
@@ -290,8 +291,11 @@ def main():
 
 
 def mesh_main(args) -> None:
+    from airspring_integrator.isolation import DISCOVERY_PROFILE
     result = {'cpus': os.cpu_count(), 'date': time.strftime('%Y-%m-%d %H:%M'),
-              'peers': args.peers, 'profile': args.profile, 'repeats': args.repeats,
+              'peers': args.peers, 'profile': args.profile,
+              'profile_file': str(DISCOVERY_PROFILE) if args.profile == 'airspring' else None,
+              'repeats': args.repeats,
               'loadavg_start': os.getloadavg()}
     print(f'load average at start: {result["loadavg_start"]}', flush=True)
     runs = []

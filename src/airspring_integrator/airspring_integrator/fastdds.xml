@@ -9,8 +9,8 @@
   2026-12-17). Everything else is Fast DDS's default; the lease (20 s) is unchanged.
 
   `airspring run`, the test suite and the benchmarks use it through
-  FASTRTPS_DEFAULT_PROFILES_FILE unless that (or FASTDDS_DEFAULT_PROFILES_FILE, or a
-  DEFAULT_FASTRTPS_PROFILES.xml in the working directory) is already set; on a lab host, export
+  FASTRTPS_DEFAULT_PROFILES_FILE unless that is already set (or a DEFAULT_FASTRTPS_PROFILES.xml
+  is in the working directory); on a lab host, export
   FASTRTPS_DEFAULT_PROFILES_FILE=<prefix>/share/airspring_integrator/fastdds.xml before
   `ros2 run` (docs/lab-network.md).
 -->

@@ -20,20 +20,26 @@ LAST_DOMAIN = 232
 # airspring's Fast DDS participant profile (its comment says what it sets and why), installed
 # as share/airspring_integrator/fastdds.xml too, for lab hosts.
 DISCOVERY_PROFILE = pathlib.Path(__file__).resolve().with_name('fastdds.xml')
-# What makes Fast DDS 2.14 load a profile of its own: the variable it reads (and the one Fast
-# DDS 3 reads), or the default file in the working directory.
-PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+# What makes Fast DDS 2.14 load a profile of the lab's own: the one variable it reads (Fast DDS
+# 3's FASTDDS_DEFAULT_PROFILES_FILE it does not), or the default file in the working directory,
+# which it loads as well (unless SKIP_DEFAULT_XML_FILE=1).
+PROFILE_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 DEFAULT_PROFILE_FILE = 'DEFAULT_FASTRTPS_PROFILES.xml'
 
 
 def with_profile(env: dict, cwd: Optional[str] = None) -> dict:
-    """`env` with FASTRTPS_DEFAULT_PROFILES_FILE set to `DISCOVERY_PROFILE`, unless it names a
-    profile already (a lab's own, which is left as it is) or `cwd` (default: this process's)
-    holds a DEFAULT_FASTRTPS_PROFILES.xml, which Fast DDS would load instead."""
-    if any(env.get(k) for k in PROFILE_VARIABLES) or \
-            pathlib.Path(cwd or os.getcwd(), DEFAULT_PROFILE_FILE).exists():
-        return env
-    return dict(env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DISCOVERY_PROFILE))
+    """A copy of `env` with FASTRTPS_DEFAULT_PROFILES_FILE set to `DISCOVERY_PROFILE`, unless it
+    names a profile already (a lab's own, which is left as it is) or `cwd` (default: this
+    process's) holds a DEFAULT_FASTRTPS_PROFILES.xml, whose default profile would compete with
+    this one."""
+    env = dict(env)
+    try:
+        here = pathlib.Path(cwd or os.getcwd(), DEFAULT_PROFILE_FILE).exists()
+    except OSError:  # (a working directory that was removed)
+        here = False
+    if not env.get(PROFILE_VARIABLE) and not here:
+        env[PROFILE_VARIABLE] = str(DISCOVERY_PROFILE)
+    return env
 
 
 @dataclass

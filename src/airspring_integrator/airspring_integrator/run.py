@@ -596,19 +596,27 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
         lock.release()
 
 
-def _import_plots_early() -> None:
+def _import_plots_early():
     """Import report.png's plotting (matplotlib: about 1.2 s of CPU on this project's machine) in
-    a thread while the nodes start and the test runs, so that the report at the end does not
-    wait for it. Started after the nodes' processes, so that no fork happens during it but a
-    restart's. An import that fails here fails again, and is reported, where the report needs it."""
+    a thread, at a lower priority (nice +10), while the nodes start and the test runs, so that
+    the report at the end does not wait for it. The caller joins the returned thread before it
+    forks again (a restart) and before it returns, so that no fork and no interpreter exit
+    happens during the import. An import that fails here fails again, and is reported, where
+    the report needs it."""
     import threading
 
     def load():
         try:
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 10)  # this thread only
+        except (OSError, AttributeError):
+            pass
+        try:
             import airspring_integrator.plots  # noqa: F401
         except Exception:  # (the report's own import raises it, with the summary kept)
             pass
-    threading.Thread(target=load, name='airspring-import-plots', daemon=True).start()
+    thread = threading.Thread(target=load, name='airspring-import-plots', daemon=True)
+    thread.start()
+    return thread
 
 
 def _make_run_dir(out: pathlib.Path) -> pathlib.Path:
@@ -639,17 +647,6 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
     case_file = out / 'case.yaml'
     config.write_case(params, case_file)
 
-    clean_fastdds_shm()  # what dead runs (even a kill -9 of `airspring run`) left in /dev/shm
-    claim = claim_domain()
-    env = claim.env()
-    env.update(extra_env or {})
-    print(f'airspring: run directory {out}, ROS domain {claim.domain_id}, bag {bag_path}',
-          file=sys.stderr, flush=True)
-    # (this process's monitor too: its participant is made with these, the profile included,
-    # unless this process made one before)
-    saved_env = {k: os.environ.get(k) for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
-                                                'FASTRTPS_DEFAULT_PROFILES_FILE')}
-    os.environ.update({k: env[k] for k in saved_env if k in env})
     resume_pressures = None
     if params.get('resume_from') and params.get('structure', 'sdof') != 'sdof':
         from airspring_integrator.bag import specimen_series
@@ -671,6 +668,20 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
         integrator_exe = topology.COMPOSED_RECORDED[backend]
     if compose:
         nodes = composed_specimen_nodes(nodes) if specimens else []
+    # The domain is claimed once nothing above can refuse the input: from here on the `finally`
+    # below releases it and restores this process's environment.
+    clean_fastdds_shm()  # what dead runs (even a kill -9 of `airspring run`) left in /dev/shm
+    claim = claim_domain()
+    env = claim.env()
+    env.update(extra_env or {})
+    print(f'airspring: run directory {out}, ROS domain {claim.domain_id}, bag {bag_path}',
+          file=sys.stderr, flush=True)
+    # This process's monitor too: its participant is made with these, the profile included. (Fast
+    # DDS reads the profile once, at a process's first participant: an earlier one in this
+    # process, a test's, keeps what it read, and the restore below does not undo it.)
+    saved_env = {k: os.environ.get(k) for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
+                                                'FASTRTPS_DEFAULT_PROFILES_FILE')}
+    os.environ.update({k: env[k] for k in saved_env if k in env})
     procs = []
     logs = []
     monitor = None
@@ -680,6 +691,7 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
     failure = ''  # the real cause when a node of the test failed
     code = 1
     recorder = integrator = None
+    plots_import = None  # the thread importing the plotting (_import_plots_early)
     try:
         def start(pkg, exe, *ros_args, label=None):
             label = label or exe
@@ -726,7 +738,7 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
             integrator = start(*integrator_exe, '-p', f'wait_for_nodes:={",".join(waited)}',
                                *(recorder_args if record_in_process else ()))
             if plot:
-                _import_plots_early()
+                plots_import = _import_plots_early()
             checked = -float('inf')
             while integrator.poll() is None:
                 monitor.spin(0.1)
@@ -772,6 +784,8 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
                     restarts[label] = n + 1
                     print(f'airspring: {label} exited with code {p.poll()}; restarting it '
                           f'({n + 1}/{MAX_RESTARTS})', file=sys.stderr)
+                    if plots_import is not None:
+                        plots_import.join()  # (no fork while another thread imports)
                     procs[i] = start(p.package, p.name, *p.restart_args, label=label)
                     procs.pop()  # start() appended it; it replaces the dead one in place
             # A node that refused its input since the last look (at most PROCESS_CHECK_PERIOD
@@ -826,6 +840,8 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
                 os.environ[k] = v
         for log in logs:
             log.close()
+        if plots_import is not None:
+            plots_import.join()  # (no return, and no exit on an error, during the import)
     last = monitor.last if monitor is not None else None
     reason = last.reason if last is not None and last.state == TestState.ABORTED else ''
     if integrator is not None and code not in (0, 1) and not failure and not aborted_by_user:
