@@ -290,7 +290,7 @@ def node_spec(name: str) -> Optional[NodeSpec]:
 def status_readers(nodes) -> int:
     """How many of the nodes named (as `wait_for_nodes` names them) read the test's status:
     the integrator's status writer must have matched them all before the test starts."""
-    return sum(1 for n in nodes if node_spec(n) is not None and STATUS in node_spec(n).subscribes)
+    return sum(1 for n in nodes if (spec := node_spec(n)) is not None and STATUS in spec.subscribes)
 
 
 # What the rig side of every backend (sim, replay, hw) publishes back to the integrator.

@@ -24,7 +24,7 @@ from typing import Callable, Optional
 from airspring_core import auth, topology
 from airspring_core.states import TestState
 from airspring_integrator import config
-from airspring_integrator.isolation import claim_domain
+from airspring_integrator.isolation import PROFILE_VARIABLE, claim_domain
 from airspring_integrator.processes import NodeProcess, clean_fastdds_shm, stop_all
 from airspring_integrator.status_bytes import state_and_step, status_stamp_ns
 
@@ -680,7 +680,7 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
     # DDS reads the profile once, at a process's first participant: an earlier one in this
     # process, a test's, keeps what it read, and the restore below does not undo it.)
     saved_env = {k: os.environ.get(k) for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
-                                                'FASTRTPS_DEFAULT_PROFILES_FILE')}
+                                                PROFILE_VARIABLE)}
     os.environ.update({k: env[k] for k in saved_env if k in env})
     procs = []
     logs = []
