@@ -8,6 +8,7 @@ import time
 
 import rclpy
 from airspring_msgs.msg import DisplacementCommand
+from std_msgs.msg import Int64
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
@@ -106,5 +107,71 @@ def test_a_drain_that_never_empties_returns_within_its_budget_in_publication_ord
         assert first > 10 and seen == list(range(first))
         local.drain()
         assert len(seen) > first and seen == list(range(len(seen)))
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_namespaced_nodes_get_their_own_namespaces_publications_only():
+    # A vehicle in one process: the integrator (root namespace) commands each corner on
+    # 'fl/displacement_command', ...; each corner's rig (namespace /fl, ...) reads
+    # 'displacement_command'. Matched by resolved name, each rig gets its own corner's only.
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        integrator = Node('integrator', context=context)
+        rigs = {c: Node('rig', namespace=c, context=context) for c in ('fl', 'fr')}
+        pubs = {c: integrator.create_publisher(DisplacementCommand, f'{c}/displacement_command',
+                                               QOS) for c in rigs}
+        held = {c: [] for c in rigs}
+        for c, rig in rigs.items():
+            rig.create_subscription(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
+                                    lambda m, c=c: held[c].append(int(m.step)), QOS)
+        local = airspring_ros.LocalDelivery([integrator, *rigs.values()],
+                                            ('fl/displacement_command',
+                                             'fr/displacement_command'))
+        assert sorted(local.callbacks) == ['/fl/displacement_command', '/fr/displacement_command']
+        # DDS's copies: none (the rigs' DDS subscriptions to their commands are removed)
+        assert not [s for rig in rigs.values() for s in rig.subscriptions
+                    if s.topic_name.endswith(topology.DISPLACEMENT_COMMAND)]
+        for n in range(10):
+            pubs['fl' if n % 2 else 'fr'].publish(DisplacementCommand(step=n))
+        local.drain()
+        assert held == {'fl': [1, 3, 5, 7, 9], 'fr': [0, 2, 4, 6, 8]}
+        assert local.dds_writes == 10  # no recorder here: every one goes to DDS too
+        assert [p.get_subscription_count() for p in pubs.values()] == [1, 1]
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_a_quiet_topic_goes_to_dds_only_while_another_process_reads_it():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        recorder, integrator = Node('recorder', context=context), Node('integrator',
+                                                                        context=context)
+        pub = recorder.create_publisher(Int64, topology.RECORDER_COMMITTED, QOS)
+        got = []
+        integrator.create_subscription(Int64, topology.RECORDER_COMMITTED,
+                                       lambda m: got.append(m.data), QOS)
+        local = airspring_ros.LocalDelivery([recorder, integrator],
+                                            (topology.RECORDER_COMMITTED,),
+                                            quiet=(topology.RECORDER_COMMITTED,))
+        for n in range(5):
+            pub.publish(Int64(data=n))
+        local.drain()
+        assert (got, local.dds_writes) == ([0, 1, 2, 3, 4], 0)
+        with ros_node('outside') as (node, outside):
+            heard = []
+            node.create_subscription(Int64, topology.RECORDER_COMMITTED,
+                                     lambda m: heard.append(m.data), QOS)
+            deadline = time.monotonic() + 20
+            while pub.get_subscription_count() < 2 and time.monotonic() < deadline:
+                time.sleep(0.05)  # the integrator (in-process) + the outside reader
+            for n in range(5, 8):
+                pub.publish(Int64(data=n))
+            local.drain()
+            assert local.dds_writes == 3
+            assert spin_until(outside, lambda: len(heard) == 3, 20.0)
+        assert heard == [5, 6, 7] and got == list(range(8))
     finally:
         rclpy.try_shutdown(context=context)

@@ -1,11 +1,12 @@
-"""`airspring run --compose` of a vehicle: each simulated corner's rig, bellows and pressure
-controller share one process of their own (`sim_composed`, in the corner's namespace), the four
-corners' processes run side by side, and the integrator and the recorder keep theirs.
+"""`airspring run --compose` of a vehicle: with every corner simulated, the whole test is one
+process (`integrator_sim_recorded`: the recorder, the integrator, and each corner's rig, bellows
+and pressure controller in the corner's namespace). With a corner on another backend, that
+corner keeps its separate processes and each simulated corner's three nodes share one process of
+their own (`sim_composed`, in the corner's namespace; tests/test_vehicle_graph_mixed.py runs it).
 
 The full car run twice, separate and composed, records every corner's trajectory bit for bit
 alike (the sim is deterministic) and the same topics with the same message counts; the composed
-run starts one process per corner instead of three. A corner on another backend keeps its
-separate processes.
+run starts one process instead of fourteen.
 """
 
 import json
@@ -30,7 +31,7 @@ def _run(tmp, name, *extra):
     return json.loads(out.stdout)
 
 
-def test_composed_corners_record_the_separate_runs_trajectories_bit_for_bit(tmp_path):
+def test_the_composed_vehicle_records_the_separate_runs_trajectories_bit_for_bit(tmp_path):
     separate = _run(tmp_path, 'separate')
     composed = _run(tmp_path, 'composed', '--compose')
     for summary in (separate, composed):
@@ -52,12 +53,28 @@ def test_composed_corners_record_the_separate_runs_trajectories_bit_for_bit(tmp_
         for topic in ('displacement_command', 'specimen/stroke', 'specimen/force', 'reaction',
                       'pressure_setpoint', 'pressure'):
             assert counts(rb)[f'/{corner}/{topic}'] == STEPS + 1, (corner, topic)
-    # One process per corner instead of three: the logs name the processes that ran.
+    # One process instead of fourteen: the logs name the processes that ran.
     logs = {p.name for p in (tmp_path / composed['run_dir'] / 'logs').iterdir()}
-    assert {f'{c}.rig_side.log' for c in CORNERS} <= logs
-    assert not any(f'{c}.{n}.log' in logs for c in CORNERS for n in ('rig', 'bellows'))
+    assert logs == {'integrator_sim_recorded.log'}, logs
+    separate_logs = {p.name for p in (tmp_path / separate['run_dir'] / 'logs').iterdir()}
+    assert len(separate_logs) == 14 and 'recorder.log' in separate_logs, separate_logs
     print(f'\nfull car steps/s: separate {separate["steps_per_second"]:.0f}, '
-          f'composed corners {composed["steps_per_second"]:.0f}')
+          f'composed {composed["steps_per_second"]:.0f}')
+
+
+def test_the_whole_test_process_takes_each_corners_arguments():
+    """`run.whole_test_specimens`: every corner simulated -> {corner: its ROS arguments}, in
+    order; a corner of another backend, or the SDOF's un-namespaced nodes -> None."""
+    sim = [(p, e, f'{c}/{n}', ['-r', f'__ns:=/{c}', '-p', f'p0_gauge:={j}e5'])
+           for j, c in enumerate(CORNERS) for p, e, n in runmod.BACKENDS['sim']]
+    assert runmod.whole_test_specimens(sim) == {
+        c: ['-r', f'__ns:=/{c}', '-p', f'p0_gauge:={j}e5'] for j, c in enumerate(CORNERS)}
+    assert list(runmod.whole_test_specimens(sim)) == list(CORNERS)
+    hw = [(p, e, f'fl/{n}', ['-r', '__ns:=/fl']) for p, e, n in runmod.BACKENDS['hw']]
+    assert runmod.whole_test_specimens(hw + sim[3:]) is None
+    assert runmod.whole_test_specimens(sim[:-1]) is None  # rr without its rig
+    sdof = [(p, e, n, []) for p, e, n in runmod.BACKENDS['sim']]
+    assert runmod.whole_test_specimens(sdof) is None
 
 
 def test_a_corner_on_another_backend_keeps_its_separate_processes():

@@ -1,7 +1,9 @@
 """Mixed backends per specimen: the full car with corner fl on the hardware bridge against the
 device simulator (`airspring device-sim`, Modbus TCP, the corner's spring behind it) and the
 other three corners on simulated rigs agrees with `airspring simulate` of the case within 1 %
-(the issue's claim), and the device applied every step of fl exactly once."""
+(the issue's claim), and the device applied every step of fl exactly once. With `--compose`, fl
+keeps its two bridge processes and each simulated corner's three nodes share one process of their
+own (`sim_composed`, in the corner's namespace), with the same results."""
 
 import json
 
@@ -15,7 +17,8 @@ from test_vehicle_graph import DURATION, simulate
 from test_graph import airspring
 
 
-def test_one_corner_on_the_hardware_bridge_three_on_sim_rigs(tmp_path, monkeypatch):
+@pytest.mark.parametrize('compose', [False, True], ids=['separate', 'composed'])
+def test_one_corner_on_the_hardware_bridge_three_on_sim_rigs(tmp_path, monkeypatch, compose):
     sim = simulate('full-car-bump', DURATION)
     # the device simulator takes a case's spring: corner fl's, at its levelled p0_gauge
     values = config.read_case('full-car-bump')
@@ -26,7 +29,8 @@ def test_one_corner_on_the_hardware_bridge_three_on_sim_rigs(tmp_path, monkeypat
     with DeviceSim(tmp_path) as dev:
         out = airspring('run', '--case', 'full-car-bump', '--set', DURATION, '--backend',
                         'fl=hw,fr=sim,rl=sim,rr=sim', '--set', f'fl.hw.port={dev.port}',
-                        '--bag', 'bag', '--json', cwd=tmp_path, timeout=300)
+                        '--bag', 'bag', '--json', *['--compose'] * compose, cwd=tmp_path,
+                        timeout=300)
         assert out.returncode == 0, out.stderr
         run = json.loads(out.stdout)
         moves = [e['step'] for e in dev.moves()]
@@ -36,7 +40,12 @@ def test_one_corner_on_the_hardware_bridge_three_on_sim_rigs(tmp_path, monkeypat
     for corner, peak in sim['suspension_travel_peak'].items():
         assert run['suspension_travel_peak'][corner] == pytest.approx(peak, rel=0.01), corner
     logs = {p.name for p in (tmp_path / run['run_dir'] / 'logs').iterdir()}
-    assert 'fl.rig.log' in logs and 'fl.bellows.log' not in logs and 'fr.bellows.log' in logs
+    assert 'fl.rig.log' in logs and 'fl.bellows.log' not in logs
+    sim_logs = {f'{c}.{n}.log' for c in ('fr', 'rl', 'rr') for n in ('rig', 'bellows')}
+    if compose:  # one process per simulated corner
+        assert {f'{c}.rig_side.log' for c in ('fr', 'rl', 'rr')} <= logs and not sim_logs & logs
+    else:
+        assert sim_logs <= logs and 'fr.rig_side.log' not in logs
 
 
 def test_a_backend_map_naming_an_unknown_corner_is_refused_in_one_line(tmp_path):

@@ -421,10 +421,12 @@ def build_parser() -> argparse.ArgumentParser:
                    ' default runs/<case>-<timestamp>/bag); with --backend replay: the recorded '
                    'test to replay')
     p.add_argument('--compose', action='store_true',
-                   help='sim and hw backends: run the integrator and the rig-side nodes in one '
-                        'process (one executor; the recorder apart; everything still recorded); '
-                        'a vehicle: each simulated corner\'s rig, bellows and pressure controller '
-                        'in one process of its own; default: one process per node')
+                   help='sim backend: the whole test in one process (one executor: the '
+                        'recorder, the integrator and every specimen\'s rig, bellows and pressure '
+                        'controller; everything still recorded); hw backend: the integrator and '
+                        'both bridge nodes in one process, the recorder apart; a vehicle with a '
+                        'corner on hw: that corner\'s nodes apart, each simulated corner\'s '
+                        'three nodes in one process of its own; default: one process per node')
     p.add_argument('--resume', metavar='BAG', help='continue an interrupted test from the last '
                    'committed step of its bag, with the parameters recorded there')
     p.add_argument('--json', action='store_true', help='print the summary as JSON')

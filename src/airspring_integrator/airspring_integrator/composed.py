@@ -7,7 +7,10 @@ check stays where it was: the rig and the pressure controller verify the authent
 each command and set-point and apply their interlocks and step gates, and the integrator keeps
 its step gate and the recorder's commit gate. The recorder runs in a process of its own, or,
 for the sim backend, in this one too (`integrator_sim_recorded`, what `airspring run --compose`
-starts for one specimen).
+starts for a simulated test). A structure of several specimens (a vehicle's corners) gets each
+specimen's rig, bellows and pressure controller in its namespace (`--specimens`, below), so the
+whole test is one process: every corner's messages are handed over in-process between the
+nodes of its own namespace and the integrator.
 
 With the sim backend every message between the nodes of this process is handed over
 in-process (`topology.COMPOSED_LOCAL_TOPICS`: command, set-point, reaction, pressure, the
@@ -23,19 +26,53 @@ their device worker threads; they create their endpoints on configure and activa
 their topics go through DDS.
 """
 
+import functools
+import json
+import sys
 import time
 
 from airspring_core import topology
 from airspring_ros import LocalDelivery, load_component, run_nodes
 
+# The process's own argument (before --ros-args): the specimens it holds, as a JSON object of
+# specimen name -> that specimen's ROS arguments (its namespace, its spring's p0_gauge, ...), in
+# the order they are built (run.specimen_nodes makes them).
+SPECIMENS_OPTION = '--specimens'
 
-def factories(backend: str = 'sim', record: bool = False) -> list:
+
+def factories(backend: str = 'sim', record: bool = False, specimens=None) -> list:
     """The node classes of the composed process of `backend` (with `record`, the recorder
-    first), in the order they are built."""
+    first), in the order they are built; with `specimens` ({name: ROS args}), the backend's
+    nodes once per specimen, each with its own arguments (its namespace among them)."""
     from airspring_integrator.integrator_node import IntegratorNode
     from airspring_integrator.recorder_node import Recorder
-    return [Recorder] * record + [load_component(name) for name in topology.COMPONENTS[backend]] \
-        + [IntegratorNode]
+    classes = [load_component(name) for name in topology.COMPONENTS[backend]]
+    if specimens:
+        classes = [functools.partial(cls, cli_args=['--ros-args', *args])
+                   for args in specimens.values() for cls in classes]
+    return [Recorder] * record + classes + [IntegratorNode]
+
+
+def specimens_argument(argv) -> dict:
+    """The `--specimens JSON` of a command line (before --ros-args), {} if absent; a bad one is
+    a ValueError naming the option."""
+    argv = list(argv)
+    ros = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
+    if SPECIMENS_OPTION not in argv[:ros]:
+        return {}
+    i = argv.index(SPECIMENS_OPTION)
+    try:
+        value = json.loads(argv[i + 1])
+    except (IndexError, json.JSONDecodeError) as exc:
+        raise ValueError(f'{SPECIMENS_OPTION} takes a JSON object of specimen -> ROS arguments '
+                         f'({exc})') from None
+    if not isinstance(value, dict) or not all(
+            isinstance(v, list) and all(isinstance(a, str) for a in v) for v in value.values()):
+        raise ValueError(f'{SPECIMENS_OPTION} takes a JSON object of specimen -> list of ROS '
+                         f'arguments, not {argv[i + 1]!r}')
+    for name in value:
+        topology.specimen_namespace(name)  # lower_snake_case, or a ValueError naming it
+    return value
 
 
 class StatusThinning:
@@ -62,7 +99,8 @@ class StatusThinning:
 def deliver_locally(nodes) -> LocalDelivery:
     """`topology.COMPOSED_LOCAL_TOPICS` in-process between all the nodes, the integrator's
     included; with the recorder among them, to it too, with the recorder's commit and final
-    reports in process, the status thinned on DDS (`StatusThinning`) and, when every node the
+    reports in process (the commit reports on DDS only while another process reads them), the
+    status thinned on DDS (`StatusThinning`) and, when every node the
     integrator waits for is in the process (no live view apart; `airspring run`'s monitor
     aside), the test started as soon as its peers are ready (no settling time for other
     processes' endpoints)."""
@@ -73,13 +111,22 @@ def deliver_locally(nodes) -> LocalDelivery:
         return LocalDelivery(nodes, topology.COMPOSED_LOCAL_TOPICS)
     # (`airspring run`'s monitor is elsewhere, but only reads the status, and the integrator
     # checks that its status writer has matched it)
-    here = {node.get_name() for node in nodes} | {topology.MONITOR}
+    here = {topology.node_key(node.get_name(), node.get_namespace()) for node in nodes} | \
+        {topology.MONITOR}
     for node in nodes:
         if isinstance(node, IntegratorNode) and all(n in here for n in node.wait_for):
             node.start_settle = 0.0  # every peer is here: nothing else has to match first
-    return LocalDelivery(nodes, topology.COMPOSED_LOCAL_TOPICS + (topology.RECORDER_COMMITTED,
-                                                                  topology.RECORDER_FINAL),
-                         recorders=recorders, thin={topology.STATUS: StatusThinning()})
+    return LocalDelivery(nodes, specimens_topics(nodes, topology.COMPOSED_LOCAL_TOPICS)
+                         + (topology.RECORDER_COMMITTED, topology.RECORDER_FINAL),
+                         recorders=recorders, thin={topology.STATUS: StatusThinning()},
+                         quiet=(topology.RECORDER_COMMITTED,))
+
+
+def specimens_topics(nodes, topics) -> tuple:
+    """`topics` as the nodes of the root namespace name them for every specimen whose nodes
+    are among `nodes` ('fl/reaction' for the namespace /fl; 'reaction' for the SDOF's)."""
+    specimens = dict.fromkeys(node.get_namespace().strip('/') for node in nodes)
+    return tuple(topology.specimen_topic(s, t) for s in specimens for t in topics)
 
 
 def main(args=None):
@@ -91,7 +138,14 @@ def main(args=None):
 def main_recorded(args=None):
     """`integrator_sim_recorded`: the recorder, the integrator and the simulated rig, bellows
     and pressure controller in one process (parameter `bag` as for `recorder`)."""
-    raise SystemExit(run_nodes(factories('sim', record=True), args=args, setup=deliver_locally))
+    argv = sys.argv if args is None else args
+    try:
+        specimens = specimens_argument(argv)
+    except ValueError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        raise SystemExit(topology.EXIT_BAD_PARAMETER) from None
+    raise SystemExit(run_nodes(factories('sim', record=True, specimens=specimens), args=args,
+                               setup=deliver_locally))
 
 
 def main_hw(args=None):

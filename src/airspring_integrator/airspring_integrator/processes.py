@@ -48,10 +48,12 @@ class NodeProcess:
 
     def __init__(self, package: str, name: str, ros_args: Sequence[str] = (),
                  env: Optional[dict] = None, log: Optional[IO] = None,
-                 prefix: Sequence[str] = (), pass_fds: Sequence[int] = ()):
+                 prefix: Sequence[str] = (), pass_fds: Sequence[int] = (),
+                 args: Sequence[str] = ()):
+        """`args`: the executable's own arguments, before `--ros-args` and `ros_args`."""
         self.package = package
         self.name = name
-        cmd = [*prefix, str(executable(package, name))]
+        cmd = [*prefix, str(executable(package, name)), *args]
         if ros_args:
             cmd += ['--ros-args', *ros_args]
         self.cmd = cmd

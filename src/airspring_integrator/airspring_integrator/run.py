@@ -13,6 +13,7 @@ un-namespaced names.
 
 import datetime
 import fcntl
+import json
 import os
 import pathlib
 import re
@@ -113,6 +114,23 @@ def composed_specimen_nodes(nodes: list) -> list:
             done.add(corner)
             out.append((pkg, exe, topology.specimen_node(corner, 'rig_side'), args))
     return out
+
+
+def whole_test_specimens(nodes: list):
+    """With `--compose`, the specimens of a test of several whose every node is simulated, as
+    the whole test's one process (`topology.COMPOSED_RECORDED`) takes them: {corner: its ROS
+    arguments} (`composed.SPECIMENS_OPTION`); None if a corner runs another backend (then each
+    simulated corner gets a process of its own: `composed_specimen_nodes`)."""
+    sim = {(p, e) for p, e, _ in topology.BACKENDS['sim']}
+    corners = {}
+    for p, e, label, args in nodes:
+        corner, _, _ = label.rpartition('/')
+        if not corner or (p, e) not in sim:
+            return None
+        corners.setdefault(corner, (set(), args))[0].add((p, e))
+    if not corners or any(members != sim for members, _ in corners.values()):
+        return None
+    return {corner: list(args) for corner, (_, args) in corners.items()}
 
 
 def replay_table(source_bag, path: pathlib.Path) -> pathlib.Path:
@@ -574,7 +592,8 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
     from airspring_integrator import report as reportmod
 
     out, bag_path = prepare(params, bag, backend)
-    if compose and backend not in topology.COMPOSED:
+    # (a map of backends per specimen names sim and hw only: specimen_backends)
+    if compose and '=' not in backend and backend not in topology.COMPOSED:
         raise PreflightError(f'--compose runs the nodes of the {" and ".join(topology.COMPOSED)}'
                              f' backends in one process; the {backend} backend has none')
     n_steps = int(round(params['duration'] / params['dt']))
@@ -664,10 +683,18 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
         ('airspring_integrator', 'integrator')
     # ... and for one simulated specimen the recorder too: one process makes the whole test.
     record_in_process = compose and not specimens and backend in topology.COMPOSED_RECORDED
+    # ... and for several specimens, all simulated, the whole test is one process as well (each
+    # corner's nodes in its namespace: composed.SPECIMENS_OPTION).
+    corners = whole_test_specimens(nodes) if compose and specimens else None
+    integrator_args = []
+    if corners is not None:
+        from airspring_integrator.composed import SPECIMENS_OPTION
+        record_in_process = True
+        integrator_args = [SPECIMENS_OPTION, json.dumps(corners)]
     if record_in_process:
-        integrator_exe = topology.COMPOSED_RECORDED[backend]
+        integrator_exe = topology.COMPOSED_RECORDED['sim']
     if compose:
-        nodes = composed_specimen_nodes(nodes) if specimens else []
+        nodes = composed_specimen_nodes(nodes) if specimens and corners is None else []
     # The domain is claimed once nothing above can refuse the input: from here on the `finally`
     # below releases it and restores this process's environment.
     clean_fastdds_shm()  # what dead runs (even a kill -9 of `airspring run`) left in /dev/shm
@@ -693,13 +720,13 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
     recorder = integrator = None
     plots_import = None  # the thread importing the plotting (_import_plots_early)
     try:
-        def start(pkg, exe, *ros_args, label=None):
+        def start(pkg, exe, *ros_args, label=None, args=()):
             label = label or exe
             log = open(_log_path(out, label), 'a')
             logs.append(log)
             procs.append(NodeProcess(pkg, exe, ros_args=['--params-file', str(case_file),
                                                          *ros_args], env=env, log=log,
-                                     pass_fds=(claim.fd, lock.fd)))
+                                     pass_fds=(claim.fd, lock.fd), args=args))
             procs[-1].label, procs[-1].restart_args = label, ros_args
             _raise_if_interrupted()  # a Ctrl-C that fell inside the fork (see SIGINTS)
             return procs[-1]
@@ -736,7 +763,8 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
             # before the test starts, so even a short test's progress is shown.
             waited = names + ['live'] * (live is not None) + [topology.MONITOR]
             integrator = start(*integrator_exe, '-p', f'wait_for_nodes:={",".join(waited)}',
-                               *(recorder_args if record_in_process else ()))
+                               *(recorder_args if record_in_process else ()),
+                               args=integrator_args)
             if plot:
                 plots_import = _import_plots_early()
             checked = -float('inf')

@@ -289,6 +289,10 @@ class LocalDelivery:
     `ros2 topic echo`) gets every publication from then on. Without a recorder in the process
     every publication is written to DDS, for the recorder and every other process.
 
+    A publication on one of `quiet` (of `topics`, not recorded: the recorder's commit reports,
+    one a step) goes to DDS only while another process reads its topic; a reader that joins
+    gets the next one.
+
     `thin` maps a topic to a test of a publication, `due(msg)`: with a recorder in the process,
     a publication that `due` declines is recorded in-process only, even if another process
     reads the topic (the test's status for a progress monitor: on every change of state, and
@@ -315,32 +319,39 @@ class LocalDelivery:
     BUDGET = 0.01  # [s] the longest a drain runs before the executor's other work
 
     def __init__(self, nodes: Sequence[Node], topics: Iterable[str],
-                 recorders: Sequence[Node] = (), thin: Optional[Dict[str, Callable]] = None):
+                 recorders: Sequence[Node] = (), thin: Optional[Dict[str, Callable]] = None,
+                 quiet: Iterable[str] = ()):
         self._queue = deque()
         self._draining = False
         self.callbacks: Dict[str, List[Callable]] = {}
         self.dds_writes = 0  # publications written to DDS (some other process reads them)
         self.local_records = 0  # publications given to a recorder in this process instead
         thin = dict(thin or {})
+        quiet = set(quiet)
         wanted = set(topics)
         recorded = wanted | set(thin)
 
-        published: Dict[str, list] = {}  # topic -> its publishers in this process
+        # Topics are matched by their resolved names, so that nodes in namespaces (a vehicle's
+        # corners: /fl/rig, ...) pair only with their own; `topics` then names each one as the
+        # nodes of the root namespace do ('fl/displacement_command'), and a namespaced node's
+        # relative name ('displacement_command') resolves to the same.
+        published: Dict[str, list] = {}  # resolved topic -> its publishers in this process
+        base: Dict[str, str] = {}  # resolved topic -> the name in `topics` or `thin`
         for node in nodes:
             names = {node.resolve_topic_name(t): t for t in recorded}
+            base.update(names)
             for pub in node.publishers:
                 if pub.topic_name in names:
-                    published.setdefault(names[pub.topic_name], []).append(pub)
+                    published.setdefault(pub.topic_name, []).append(pub)
         removed = []
         records: Dict[str, List[Callable]] = {}
         kept: Dict[str, int] = {}  # topic -> DDS subscriptions of this process that stay
         for node in nodes:
-            names = {node.resolve_topic_name(t): t for t in recorded}
             for sub in list(node.subscriptions):
-                topic = names.get(sub.topic_name)
-                if topic is None or topic not in published:
+                topic = sub.topic_name
+                if topic not in published:
                     continue
-                if topic in wanted and not any(node is r for r in recorders):
+                if base[topic] in wanted and not any(node is r for r in recorders):
                     self.callbacks.setdefault(topic, []).append(sub.callback)
                     removed.append((topic, sub))
                     node.destroy_subscription(sub)
@@ -356,7 +367,7 @@ class LocalDelivery:
             for pub in pubs:
                 pub.publish = self._tee(pub.publish, pub.get_subscription_count, callbacks,
                                         records.get(topic, ()), kept.get(topic, 0),
-                                        thin.get(topic))
+                                        thin.get(base[topic]), base[topic] in quiet)
                 if callbacks:
                     pub.get_subscription_count = _plus(pub.get_subscription_count,
                                                        len(callbacks))
@@ -366,12 +377,15 @@ class LocalDelivery:
 
     def _tee(self, dds_publish: Callable, dds_readers: Callable[[], int],
              callbacks: List[Callable], records: Sequence[Callable], own: int,
-             due: Optional[Callable]) -> Callable:
+             due: Optional[Callable], quiet: bool = False) -> Callable:
         """`own`: the DDS subscriptions of this process to the topic (a recorder's, a status
         watch): more readers than those are another process's."""
 
         def publish(msg) -> None:
-            to_dds = not records or (dds_readers() > own and (due is None or due(msg)))
+            if quiet:
+                to_dds = dds_readers() > own
+            else:
+                to_dds = not records or (dds_readers() > own and (due is None or due(msg)))
             for record in records:  # recorded now, in publication order
                 record(msg, to_dds)
             if to_dds:

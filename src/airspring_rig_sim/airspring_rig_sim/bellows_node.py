@@ -35,11 +35,11 @@ from airspring_rig_sim.lifecycle import SimLifecycleNode
 class BellowsNode(SimLifecycleNode):
     """The simulated air spring (a lifecycle node: airspring_rig_sim.lifecycle)."""
 
-    def __init__(self):
+    def __init__(self, **node_args):
         super().__init__('bellows', (*SPRING_PARAMETERS, *GAS_PARAMETERS,
                                      *pick(REGULATOR_PARAMETERS, *_GAS_REGULATOR),
                                      *pick(RIG_PARAMETERS, 'rate_limit', 'hold_time',
-                                           'time_scale')))
+                                           'time_scale')), **node_args)
         check_gas(self.cfg)
         self.ignored = 0
         self.autostart()

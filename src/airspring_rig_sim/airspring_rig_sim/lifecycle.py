@@ -32,8 +32,10 @@ from airspring_ros import MatchReport, declare, qos
 class SimLifecycleNode(LifecycleNode):
     """Base of the simulated rig-side nodes; subclasses implement `configure` and `inputs`."""
 
-    def __init__(self, name: str, table):
-        super().__init__(name)
+    def __init__(self, name: str, table, **node_args):
+        """`node_args`: rclpy Node keyword arguments (a corner's namespace and parameters in a
+        process of several corners: `cli_args`)."""
+        super().__init__(name, **node_args)
         self.cfg = declare(self, (*table, *LIFECYCLE_PARAMETERS))
         self.active = False
         self.failure = ''

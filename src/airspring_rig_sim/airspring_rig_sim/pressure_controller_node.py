@@ -32,11 +32,11 @@ class PressureControllerNode(SimLifecycleNode):
     """The simulated regulator: one PressureMeasurement per PressureSetpoint, same step (a
     lifecycle node: airspring_rig_sim.lifecycle)."""
 
-    def __init__(self):
+    def __init__(self, **node_args):
         super().__init__('pressure_controller', (
             *REGULATOR_PARAMETERS, *pick(SPRING_PARAMETERS, 'p0_gauge'),
             *pick(GAS_PARAMETERS, 'specimen_gas'), *pick(RIG_PARAMETERS, 'time_scale'),
-            *SAFETY_PARAMETERS))
+            *SAFETY_PARAMETERS), **node_args)
         check_gas(self.cfg)
         # Built once, as the hardware bridge's: a trip stays latched across cleanup/configure.
         self._interlock = interlock.for_node(

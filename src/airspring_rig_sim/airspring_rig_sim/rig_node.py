@@ -28,8 +28,8 @@ from airspring_rig_sim.lifecycle import SimLifecycleNode
 class RigNode(SimLifecycleNode):
     """The simulated test machine (a lifecycle node: airspring_rig_sim.lifecycle)."""
 
-    def __init__(self):
-        super().__init__('rig', (*RIG_PARAMETERS, *SAFETY_PARAMETERS))
+    def __init__(self, **node_args):
+        super().__init__('rig', (*RIG_PARAMETERS, *SAFETY_PARAMETERS), **node_args)
         self.ignored = 0
         # Built once, as the hardware bridge's: a trip stays latched across cleanup/configure.
         self._interlock = interlock.for_node(
