@@ -32,9 +32,10 @@ Specimens (`--specimens 4`): bench/specimens.py's one-corner graph (the quarter 
 four-corner graph (the full car, four rigs, bellows and pressure controllers under one
 integrator), `--specimens-steps` steps each on the bump road: specimens1_steps_per_s,
 specimens4_steps_per_s and their ratio specimens4_over_1; and the same two with `--compose`
-(each corner's rig, bellows and pressure controller in one process, the corners' processes side
-by side): specimens1_composed_steps_per_s, specimens4_composed_steps_per_s and
-specimens4_composed_over_1.
+(the whole test in one process: the recorder, the integrator and each corner's rig, bellows and
+pressure controller in the corner's namespace; before 2026-12-17 noon, each corner's three nodes
+in a process of its own, the corners' processes side by side): specimens1_composed_steps_per_s,
+specimens4_composed_steps_per_s and specimens4_composed_over_1.
 
 Limit: the physical limit of this layout, a bare rclpy ping-pong between two processes
 (`--role ping` / `--role pong`): one DisplacementCommand out, one ReactionMeasurement back per
@@ -443,7 +444,7 @@ def run_limit(steps: int, workdir: pathlib.Path, timeout: float = 600.0) -> dict
 
 KINDS = ('graph', 'composed', 'baseline', 'limit', 'hw', 'hw_composed')
 # With --specimens 4: the one-corner and the four-corner graph of bench/specimens.py.
-# `_composed`: the same with `--compose` (each corner's rig side in one process of its own).
+# `_composed`: the same with `--compose` (the whole test in one process).
 SPECIMEN_KINDS = ('specimens1', 'specimens4', 'specimens1_composed', 'specimens4_composed')
 KEYS = {'graph': 'graph_steps_per_s', 'composed': 'composed_steps_per_s',
         'baseline': 'baseline_steps_per_s', 'limit': 'limit_round_trips_per_s',

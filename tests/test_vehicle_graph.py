@@ -137,14 +137,19 @@ def test_one_bag_holds_every_corner(full_car):
     assert report['energy_error_peak'] == float(np.max(np.abs(rec.energy_error))) > 0.0
 
 
-def test_a_killed_four_corner_run_resumes_from_its_bag(tmp_path, full_car):
+@pytest.mark.parametrize('compose', [False, True], ids=['separate', 'composed'])
+def test_a_killed_four_corner_run_resumes_from_its_bag(tmp_path, full_car, compose):
+    # Composed, the whole test is one process: the resumed one takes each corner's pressure at
+    # the last committed step (start_pressure_gauge) among that corner's own arguments.
     cwd, _, _ = full_car
     reference = specimen_series(cwd / 'bag')
+    flag = ['--compose'] if compose else []
     run = subprocess.Popen([str(airspring_path()), 'run', '--case', 'full-car-bump', '--set',
-                            DURATION, '--set', 'delay=0.01', '--bag', 'crashed'], cwd=tmp_path,
-                           stderr=subprocess.PIPE, text=True)
+                            DURATION, '--set', 'delay=0.01', '--bag', 'crashed', *flag],
+                           cwd=tmp_path, stderr=subprocess.PIPE, text=True)
     wait_for_progress(run, 40)
     pids = [*children(run.pid), run.pid]
+    assert len(pids) == (2 if compose else 15), pids
     for pid in pids:
         os.kill(pid, signal.SIGKILL)
     run.wait()
@@ -153,8 +158,8 @@ def test_a_killed_four_corner_run_resumes_from_its_bag(tmp_path, full_car):
         time.sleep(0.05)
     crashed = specimen_series(tmp_path / 'crashed')
     assert not crashed.complete and 20 <= len(crashed) < 301
-    out = airspring('run', '--resume', 'crashed', '--bag', 'resumed', '--json', cwd=tmp_path,
-                    timeout=240)
+    out = airspring('run', '--resume', 'crashed', '--bag', 'resumed', '--json', *flag,
+                    cwd=tmp_path, timeout=240)
     assert out.returncode == 0, out.stderr
     summary = json.loads(out.stdout)
     assert summary['final_state'] == 'DONE' and summary['complete']
