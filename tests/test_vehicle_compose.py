@@ -10,8 +10,10 @@ run starts one process instead of fourteen.
 """
 
 import json
+import subprocess
 
 import numpy as np
+import pytest
 
 from airspring_integrator import run as runmod
 from airspring_integrator.bag import read_bag, specimen_series
@@ -72,7 +74,7 @@ def test_the_whole_test_process_takes_each_corners_arguments():
     assert list(runmod.whole_test_specimens(sim)) == list(CORNERS)
     hw = [(p, e, f'fl/{n}', ['-r', '__ns:=/fl']) for p, e, n in runmod.BACKENDS['hw']]
     assert runmod.whole_test_specimens(hw + sim[3:]) is None
-    assert runmod.whole_test_specimens(sim[:-1]) is None  # rr without its rig
+    assert runmod.whole_test_specimens(sim[:-1]) is None  # rr without its pressure controller
     sdof = [(p, e, n, []) for p, e, n in runmod.BACKENDS['sim']]
     assert runmod.whole_test_specimens(sdof) is None
 
@@ -86,3 +88,76 @@ def test_a_corner_on_another_backend_keeps_its_separate_processes():
     assert out[:2] == hw  # fl on the hardware bridge: its two nodes, unchanged
     assert out[2:] == [('airspring_rig_sim', 'sim_composed', f'{c}/rig_side', ['-r', f'__ns:=/{c}'])
                        for c in CORNERS[1:]]
+
+
+def test_the_composed_vehicles_rigs_and_controllers_have_no_dds_subscription_to_commands(
+        tmp_path):
+    """The whole test's nodes, built as `integrator_sim_recorded --specimens` builds them (the
+    real classes, each corner's own arguments): after `deliver_locally` no rig or pressure
+    controller of any corner has a DDS subscription to its corner's commands or set-points, so
+    a stranger's reach none; each gets its own corner's from the integrator in-process, and the
+    recorder keeps its DDS subscriptions (it records a stranger's as rejected). A process whose
+    corners are not the test's is refused, naming both."""
+    import rclpy
+    from airspring_core import topology
+    from airspring_integrator import composed, config
+    params = config.test_parameters('full-car-bump')
+    case = tmp_path / 'case.yaml'
+    config.write_case(params, case)
+    corners = runmod.whole_test_specimens(runmod.specimen_nodes(params, 'sim'))
+    assert list(corners) == list(CORNERS)
+    waited = ['recorder'] + [f'{c}/{n}' for c in CORNERS for _, _, n in runmod.BACKENDS['sim']]
+    rclpy.init(args=['--ros-args', '--params-file', str(case), '-p',
+                     f'bag:={tmp_path / "bag"}', '-p', f'specimens:={",".join(CORNERS)}',
+                     '-p', f'wait_for_nodes:={",".join(waited)}'])
+    nodes = []
+    try:
+        nodes = [build() for build in composed.factories('sim', record=True, specimens=corners)]
+        keys = [topology.node_key(n.get_name(), n.get_namespace()) for n in nodes]
+        assert keys[0] == 'recorder' and keys[-1] == 'integrator'
+        assert sorted(keys[1:-1]) == sorted(waited[1:])  # every corner's three, in its namespace
+        local = composed.deliver_locally(nodes)
+        commands = {f'/{c}/{t}' for c in CORNERS
+                    for t in (topology.DISPLACEMENT_COMMAND, topology.PRESSURE_SETPOINT)}
+        for node in nodes[1:-1]:  # every corner's rig, bellows and pressure controller
+            assert not {s.topic_name for s in node.subscriptions} & commands, node.get_name()
+        recorder = {s.topic_name for s in nodes[0].subscriptions}
+        assert commands <= recorder  # the recorder still hears a stranger on DDS
+        for c in CORNERS:  # each corner's command reaches its own rig only, in-process
+            assert len(local.callbacks[f'/{c}/{topology.DISPLACEMENT_COMMAND}']) == 1
+            assert len(local.callbacks[f'/{c}/{topology.PRESSURE_SETPOINT}']) >= 1
+        without_rr = [n for n in nodes if n.get_namespace() != '/rr']
+        with pytest.raises(ValueError, match='names the specimens fl, fr, rl, the test has '
+                                             'fl, fr, rl, rr'):
+            composed._check_specimens(without_rr)
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+@pytest.mark.parametrize('value, message', [
+    ('{', 'takes a JSON object of specimen -> ROS arguments'),
+    ('{"fl": "-r"}', 'takes a JSON object of specimen -> list of ROS arguments'),
+    ('{}', 'names no specimen'),
+    ('{"Front Left": []}', 'specimen name must be lower_snake_case'),
+])
+def test_a_bad_specimens_option_is_one_line_and_exit_2(tmp_path, value, message):
+    from airspring_integrator import composed
+    from airspring_integrator.processes import executable
+    with pytest.raises(ValueError, match=message):
+        composed.specimens_argument(['x', '--specimens', value, '--ros-args'])
+    out = subprocess.run([str(executable('airspring_integrator', 'integrator_sim_recorded')),
+                          '--specimens', value, '--ros-args', '-p', f'bag:={tmp_path / "bag"}'],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and out.stderr.count('\n') == 1, out.stderr
+    assert out.stderr.startswith('error: --specimens') or 'lower_snake_case' in out.stderr
+    assert not (tmp_path / 'bag').exists()
+
+
+def test_compose_of_a_vehicle_with_no_simulated_corner_is_refused_in_one_line(tmp_path):
+    out = airspring('run', '--case', 'full-car-bump', '--backend', 'hw', '--compose', '--bag',
+                    'bag', cwd=tmp_path)
+    assert out.returncode == 2 and out.stderr.count('\n') == 1, out.stderr
+    assert '--compose: no corner of this test is simulated (--backend hw)' in out.stderr
+    assert not (tmp_path / 'bag').exists()

@@ -141,7 +141,7 @@ def structure_params(params: Mapping) -> dict:
 def levelled_pressure(spring_params: Mapping, u0: float, load: float) -> float:
     """The p0_gauge [Pa gauge] at which the spring of ``spring_params`` carries ``load`` [N] at
     stroke u0 [m] (a levelling valve's pressure), by bracketing and Brent's method."""
-    from scipy.optimize import brentq
+    from airspring_core.roots import brent
 
     def excess(p0):
         return float(spring_from({**spring_params, 'p0_gauge': p0}).force(u0)) - load
@@ -151,7 +151,7 @@ def levelled_pressure(spring_params: Mapping, u0: float, load: float) -> float:
         if high > 1e8:
             raise ValueError(f'no p0_gauge up to 1e8 Pa gauge carries the static load {load:g} N '
                              f'at u0 = {u0:g} m')
-    return float(brentq(excess, low, high, xtol=1e-9, rtol=1e-13))
+    return brent(excess, low, high, xtol=1e-9, rtol=1e-13)
 
 
 @dataclass

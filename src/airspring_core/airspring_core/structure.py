@@ -69,6 +69,16 @@ class Structure:
         """Specimen strokes s = L u [m] of the DOF displacements u."""
         return self.coupling @ np.asarray(u, dtype=float)
 
+    def omega_max(self, tangent) -> float:
+        """Highest natural frequency [rad/s] of (M, K + L^T diag(tangent) L), the specimens at
+        their tangents (k,) [N/m]: the largest eigenvalue of the symmetric pencil, by NumPy
+        (M = C C^T, the eigenvalues of C^-1 K C^-T; no scipy import in a node)."""
+        stiffness = self.stiffness + self.coupling.T @ np.diag(np.asarray(tangent, float)) \
+            @ self.coupling
+        c_inv = np.linalg.inv(np.linalg.cholesky(self.mass))
+        a = c_inv @ stiffness @ c_inv.T
+        return float(np.sqrt(max(np.linalg.eigvalsh(0.5 * (a + a.T))[-1], 0.0)))
+
     def force(self, t: float) -> np.ndarray:
         """External and equivalent forces f(t) (n,) [N]. The load is a function of t: the
         forces of the last t asked for are kept and given again for the same t (callers do

@@ -310,13 +310,15 @@ BACKENDS = {
 COMPOSED = {'sim': ('airspring_integrator', 'integrator_sim_composed'),
             'hw': ('airspring_integrator', 'integrator_hw_composed')}
 # backend -> the one executable that runs the recorder too, with the integrator and the
-# backend's nodes (`airspring run --compose` of one specimen).
+# backend's nodes (`airspring run --compose` of a simulated test: one specimen, or each
+# specimen's nodes in its namespace).
 COMPOSED_RECORDED = {'sim': ('airspring_integrator', 'integrator_sim_recorded')}
 # ... whose recorder records every status in-process; on DDS the status goes out on every
 # change of state and otherwise at most once per this period [s] (50 Hz for a monitor).
 COMPOSED_STATUS_PERIOD = 0.02
 # backend -> the one executable that runs the backend's rig-side nodes alone in one process (a
-# corner of a vehicle with `airspring run --compose`; a rig host of its own).
+# simulated corner of a vehicle with another corner on hw, `airspring run --compose`; a rig
+# host of its own).
 RIG_SIDE_COMPOSED = {'sim': ('airspring_rig_sim', 'sim_composed')}
 # backend -> its nodes as components, 'module:Class', loaded by name by a composed process (as a
 # component container loads plugins), so that no package imports another's nodes.

@@ -424,9 +424,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help='sim backend: the whole test in one process (one executor: the '
                         'recorder, the integrator and every specimen\'s rig, bellows and pressure '
                         'controller; everything still recorded); hw backend: the integrator and '
-                        'both bridge nodes in one process, the recorder apart; a vehicle with a '
-                        'corner on hw: that corner\'s nodes apart, each simulated corner\'s '
-                        'three nodes in one process of its own; default: one process per node')
+                        'both bridge nodes in one process, the recorder apart (one specimen); '
+                        'a vehicle with a corner on hw: that corner\'s nodes apart, each '
+                        'simulated corner\'s three nodes in one process of its own (a vehicle '
+                        'with no simulated corner is refused); default: one process per node')
     p.add_argument('--resume', metavar='BAG', help='continue an interrupted test from the last '
                    'committed step of its bag, with the parameters recorded there')
     p.add_argument('--json', action='store_true', help='print the summary as JSON')

@@ -26,7 +26,6 @@ their device worker threads; they create their endpoints on configure and activa
 their topics go through DDS.
 """
 
-import functools
 import json
 import sys
 import time
@@ -48,9 +47,20 @@ def factories(backend: str = 'sim', record: bool = False, specimens=None) -> lis
     from airspring_integrator.recorder_node import Recorder
     classes = [load_component(name) for name in topology.COMPONENTS[backend]]
     if specimens:
-        classes = [functools.partial(cls, cli_args=['--ros-args', *args])
-                   for args in specimens.values() for cls in classes]
+        classes = [_corner_node(cls, name, args)
+                   for name, args in specimens.items() for cls in classes]
     return [Recorder] * record + classes + [IntegratorNode]
+
+
+def _corner_node(cls, specimen: str, args):
+    """The factory of `cls` in specimen's namespace with its ROS arguments; a bad parameter of
+    it is a ValueError that names the specimen ('specimen fl: ...')."""
+    def build():
+        try:
+            return cls(cli_args=['--ros-args', *args])
+        except ValueError as exc:
+            raise ValueError(f'specimen {specimen}: {exc}') from None
+    return build
 
 
 def specimens_argument(argv) -> dict:
@@ -70,7 +80,11 @@ def specimens_argument(argv) -> dict:
             isinstance(v, list) and all(isinstance(a, str) for a in v) for v in value.values()):
         raise ValueError(f'{SPECIMENS_OPTION} takes a JSON object of specimen -> list of ROS '
                          f'arguments, not {argv[i + 1]!r}')
+    if not value:
+        raise ValueError(f'{SPECIMENS_OPTION} names no specimen')
     for name in value:
+        if not name:
+            raise ValueError(f'{SPECIMENS_OPTION}: a specimen needs a name (a namespace)')
         topology.specimen_namespace(name)  # lower_snake_case, or a ValueError naming it
     return value
 
@@ -107,6 +121,7 @@ def deliver_locally(nodes) -> LocalDelivery:
     from airspring_integrator.integrator_node import IntegratorNode
     from airspring_integrator.recorder_node import Recorder
     recorders = [n for n in nodes if isinstance(n, Recorder)]
+    _check_specimens(nodes)
     if not recorders:
         return LocalDelivery(nodes, topology.COMPOSED_LOCAL_TOPICS)
     # (`airspring run`'s monitor is elsewhere, but only reads the status, and the integrator
@@ -120,6 +135,20 @@ def deliver_locally(nodes) -> LocalDelivery:
                          + (topology.RECORDER_COMMITTED, topology.RECORDER_FINAL),
                          recorders=recorders, thin={topology.STATUS: StatusThinning()},
                          quiet=(topology.RECORDER_COMMITTED,))
+
+
+def _check_specimens(nodes) -> None:
+    """The specimens whose nodes are in the process are the integrator's, or a ValueError
+    names both (a corner it does not command, or one it commands that is missing)."""
+    from airspring_integrator.integrator_node import IntegratorNode
+    here = tuple(dict.fromkeys(n.get_namespace().strip('/') for n in nodes
+                               if not isinstance(n, IntegratorNode) and n.get_namespace() != '/'))
+    for node in nodes:
+        if isinstance(node, IntegratorNode):
+            wanted = tuple(s for s in node.specimens if s)
+            if here and here != wanted:
+                raise ValueError(f'{SPECIMENS_OPTION} names the specimens {", ".join(here)}, '
+                                 f'the test has {", ".join(wanted) or "one, un-namespaced"}')
 
 
 def specimens_topics(nodes, topics) -> tuple:

@@ -7,6 +7,7 @@ also runs standalone with `--ros-args --params-file case.yaml`.
 
 import difflib
 import json
+import math
 import importlib.resources
 import pathlib
 import warnings
@@ -200,21 +201,18 @@ def validate_structure(params: Mapping):
     cause."""
     from airspring_core.experiment import StructureExperiment
     from airspring_core.schemes.newmark import AccuracyWarning, dt_max
-    import numpy as np
-    from scipy.linalg import eigh
     exp = StructureExperiment(dict(params))
     with warnings.catch_warnings():  # the Eq. 28 bound is checked below, in one line
         warnings.simplefilter('ignore', AccuracyWarning)
         exp.scheme()
     if not params.get('allow_coarse_dt'):
         s, k0 = exp.structure, exp.k_initial()
-        omega = float(np.sqrt(max(eigh(s.stiffness + s.coupling.T @ np.diag(k0) @ s.coupling,
-                                       s.mass, eigvals_only=True)[-1], 0.0)))
+        omega = s.omega_max(k0)
         bound = dt_max(1.0, omega ** 2)
         if exp.dt > bound:
             raise ValueError(f'dt = {exp.dt:g} s exceeds the Eq. 28 accuracy bound dt_max = '
                              f'{bound:.4g} s (0.1 x the shortest natural period of the '
-                             f'{s.name}, {2 * np.pi / omega:.4g} s at u0); use dt <= '
+                             f'{s.name}, {2 * math.pi / omega:.4g} s at u0); use dt <= '
                              f'{bound:.4g} s or set allow_coarse_dt=true')
     return exp
 

@@ -308,6 +308,11 @@ class IntegratorNode(Node):
         self.get_logger().error(trip.reason)
 
     @property
+    def specimens(self) -> tuple:
+        """The test's specimens as the loop names them (('',) for the SDOF's one)."""
+        return tuple(self._specimens)
+
+    @property
     def wait_for(self) -> tuple:
         """The nodes the test waits for before it starts (parameter wait_for_nodes)."""
         return tuple(self._wait_for)

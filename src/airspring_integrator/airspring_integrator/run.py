@@ -69,7 +69,6 @@ def specimen_nodes(params: dict, backend: str, resume_pressures=None) -> list:
     structure of n DOFs gets its namespace, its spring's p0_gauge (and, resuming, the pressure
     it was left at), its backend (`specimen_backends`) and its own parameters
     (`specimen_parameters`, e.g. its hw.host and hw.port)."""
-    import json
     from airspring_core.loop import specimen_names
     names = specimen_names(params)
     backends = specimen_backends(backend, names)
@@ -80,7 +79,7 @@ def specimen_nodes(params: dict, backend: str, resume_pressures=None) -> list:
                              f'{unknown[0]!r} is not a specimen of this test (specimens: '
                              f'{", ".join(n for n in names if n) or "none namespaced"})')
     if names == ('',):
-        return [(pkg, exe, node, []) for pkg, exe, node in BACKENDS[backend]]
+        return [(pkg, exe, node, []) for pkg, exe, node in BACKENDS[backends['']]]
     from airspring_core.experiment import StructureExperiment
     exp = StructureExperiment(dict(params))
     out = []
@@ -96,23 +95,33 @@ def specimen_nodes(params: dict, backend: str, resume_pressures=None) -> list:
     return out
 
 
+def _corners(nodes: list) -> dict:
+    """The rig-side nodes of a test of several specimens by corner: {corner: [node, ...]}, in
+    order ('' for the SDOF's un-namespaced nodes)."""
+    out = {}
+    for node in nodes:
+        out.setdefault(node[2].rpartition('/')[0], []).append(node)
+    return out
+
+
+def _simulated(members: list) -> bool:
+    """A corner's nodes are exactly the simulated backend's."""
+    return {(p, e) for p, e, _, _ in members} == {(p, e) for p, e, _ in topology.BACKENDS['sim']}
+
+
 def composed_specimen_nodes(nodes: list) -> list:
-    """`specimen_nodes` of a test of several specimens with `--compose`: the simulated rig,
-    bellows and pressure controller of each corner in one process (`topology.RIG_SIDE_COMPOSED`,
-    labelled 'fl/rig_side'), in the corner's namespace with its parameters. The corners' processes
-    run side by side, so the n rigs' steps are in flight at once; a corner of another backend
-    keeps its separate processes."""
+    """`specimen_nodes` of a test of several specimens with `--compose` and a corner on another
+    backend: the simulated rig, bellows and pressure controller of each simulated corner in one
+    process (`topology.RIG_SIDE_COMPOSED`, labelled 'fl/rig_side'), in the corner's namespace
+    with its parameters; the corners' processes run side by side, so the n rigs' steps are in
+    flight at once; a corner of another backend keeps its separate processes."""
     pkg, exe = topology.RIG_SIDE_COMPOSED['sim']
-    sim = {(p, e) for p, e, _ in topology.BACKENDS['sim']}
-    out, done = [], set()
-    for p, e, label, args in nodes:
-        corner = label.split('/')[0]
-        members = [(n[0], n[1]) for n in nodes if n[2].split('/')[0] == corner]
-        if set(members) != sim:
-            out.append((p, e, label, args))
-        elif corner not in done:
-            done.add(corner)
-            out.append((pkg, exe, topology.specimen_node(corner, 'rig_side'), args))
+    out = []
+    for corner, members in _corners(nodes).items():
+        if _simulated(members):
+            out.append((pkg, exe, topology.specimen_node(corner, 'rig_side'), members[0][3]))
+        else:
+            out += members
     return out
 
 
@@ -120,17 +129,11 @@ def whole_test_specimens(nodes: list):
     """With `--compose`, the specimens of a test of several whose every node is simulated, as
     the whole test's one process (`topology.COMPOSED_RECORDED`) takes them: {corner: its ROS
     arguments} (`composed.SPECIMENS_OPTION`); None if a corner runs another backend (then each
-    simulated corner gets a process of its own: `composed_specimen_nodes`)."""
-    sim = {(p, e) for p, e, _ in topology.BACKENDS['sim']}
-    corners = {}
-    for p, e, label, args in nodes:
-        corner, _, _ = label.rpartition('/')
-        if not corner or (p, e) not in sim:
-            return None
-        corners.setdefault(corner, (set(), args))[0].add((p, e))
-    if not corners or any(members != sim for members, _ in corners.values()):
+    simulated corner gets a process of its own: `composed_specimen_nodes`) or for the SDOF."""
+    corners = _corners(nodes)
+    if not corners or '' in corners or not all(_simulated(m) for m in corners.values()):
         return None
-    return {corner: list(args) for corner, (_, args) in corners.items()}
+    return {corner: list(members[0][3]) for corner, members in corners.items()}
 
 
 def replay_table(source_bag, path: pathlib.Path) -> pathlib.Path:
@@ -248,7 +251,6 @@ def prepare(params: dict, bag: Optional[str], backend: str):
 def _refuse_simulated_gas_on_hw(params: dict, backend: str) -> None:
     """PreflightError for specimen_gas=state on a specimen the hw backend serves: only the sim
     bellows simulates the air; a real specimen's is its own."""
-    import json
     from airspring_core.loop import specimen_names
     names = specimen_names(params)
     own = json.loads(params.get('specimen_parameters') or '{}')
@@ -577,8 +579,10 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
     committed steps 0..resume_last_step of that bag and the integrator continues after them.
 
     With `compose` the integrator and the rig-side nodes run in one process on one executor
-    (`topology.COMPOSED`: the sim and hw backends); for one simulated specimen the recorder
-    runs in it too (`topology.COMPOSED_RECORDED`), else in a process of its own.
+    (`topology.COMPOSED`: the sim and hw backends); for a simulated test (one specimen, or
+    several, each in its namespace) the recorder runs in it too (`topology.COMPOSED_RECORDED`),
+    else in a process of its own. A vehicle with a corner on hw keeps that corner's processes,
+    and each simulated corner gets one process (`composed_specimen_nodes`).
 
     Exit codes: 0 the test finished and its record is complete; 1 it aborted or its record is
     incomplete; 130 interrupted by the operator (Ctrl-C). Bad input found before anything
@@ -678,13 +682,18 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
     specimens = sorted({label.split('/')[0] for _, _, label, _ in nodes if '/' in label},
                        key=[label.split('/')[0] for _, _, label, _ in nodes].index)
     # With --compose the integrator's process holds the rig-side nodes too (the same nodes);
-    # with several specimens each simulated corner's nodes share one process of their own.
+    # with several specimens and one of them on hw, each simulated corner's nodes share one
+    # process of their own (below).
     integrator_exe = topology.COMPOSED[backend] if compose and not specimens else \
         ('airspring_integrator', 'integrator')
     # ... and for one simulated specimen the recorder too: one process makes the whole test.
     record_in_process = compose and not specimens and backend in topology.COMPOSED_RECORDED
     # ... and for several specimens, all simulated, the whole test is one process as well (each
     # corner's nodes in its namespace: composed.SPECIMENS_OPTION).
+    if compose and specimens and not any(_simulated(m) for m in _corners(nodes).values()):
+        raise PreflightError(f'--compose: no corner of this test is simulated (--backend '
+                             f'{backend}); corners on hw keep a process per node, so run it '
+                             'without --compose')
     corners = whole_test_specimens(nodes) if compose and specimens else None
     integrator_args = []
     if corners is not None:
@@ -873,7 +882,9 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
     last = monitor.last if monitor is not None else None
     reason = last.reason if last is not None and last.state == TestState.ABORTED else ''
     if integrator is not None and code not in (0, 1) and not failure and not aborted_by_user:
-        failure = f'integrator: {_last_error(out / "logs" / f"{integrator.name}.log") or f"exit code {code}"}'
+        # (named by its process: 'integrator', or 'integrator_sim_recorded' for a composed one,
+        # whose corner nodes name their corner: composed.factories)
+        failure = _node_failure(integrator.name, out / 'logs' / f'{integrator.name}.log', code)
     if not bag_path.exists():
         summary = _partial_summary(bag_path, RunError(f'the recorder wrote no bag at {bag_path}'))
     else:

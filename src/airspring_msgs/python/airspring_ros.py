@@ -291,7 +291,8 @@ class LocalDelivery:
 
     A publication on one of `quiet` (of `topics`, not recorded: the recorder's commit reports,
     one a step) goes to DDS only while another process reads its topic; a reader that joins
-    gets the next one.
+    gets every one from then on (a latched topic's history holds the last one written to
+    DDS, which may be older).
 
     `thin` maps a topic to a test of a publication, `due(msg)`: with a recorder in the process,
     a publication that `due` declines is recorded in-process only, even if another process

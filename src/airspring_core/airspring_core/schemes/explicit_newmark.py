@@ -72,10 +72,7 @@ class ExplicitNewmark:
 
     def omega_max(self, tangent) -> float:
         """Highest natural frequency [rad/s] of (M, K + L^T diag(tangent) L)."""
-        s = self.structure
-        stiffness = s.stiffness + s.coupling.T @ np.diag(np.asarray(tangent, float)) @ s.coupling
-        from scipy.linalg import eigh  # here: scipy costs a node ~1 s to import
-        return float(np.sqrt(max(eigh(stiffness, s.mass, eigvals_only=True)[-1], 0.0)))
+        return self.structure.omega_max(tangent)
 
     @property
     def coming_tangent(self) -> np.ndarray:
