@@ -2,7 +2,7 @@
 exit, as someone running many short tests a day sees it.
 
     cd /work/main && . ./env.sh && python bench/run_wall.py [--case paper-step-10kN] [--runs 5]
-                                                            [--no-plot]
+                                                            [--no-plot] [--set KEY=VALUE ...]
 
 Each run is exactly the CLI, `airspring run --case CASE --bag ...` (separate processes) and the
 same with `--compose`, alternating, in a fresh directory. Per run it prints the wall time from
@@ -27,7 +27,8 @@ import subprocess
 import tempfile
 import time
 
-LOG_LINE = re.compile(r'\[INFO\] \[(\d+\.\d+)\] \[(\w+)\]: (.*)')
+# (a corner's node logs as 'fl.rig')
+LOG_LINE = re.compile(r'\[INFO\] \[(\d+\.\d+)\] \[([\w.]+)\]: (.*)')
 MODES = {'separate': [], 'composed': ['--compose']}
 
 
@@ -75,6 +76,8 @@ def main() -> int:
     ap.add_argument('--runs', type=int, default=5, help='runs of each mode (default 5)')
     ap.add_argument('--workdir', help='where the runs go (default a new temporary directory)')
     ap.add_argument('--no-plot', action='store_true', help='airspring run --no-plot')
+    ap.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                    help="airspring run's --set (repeatable), e.g. duration=0.5")
     args = ap.parse_args()
     if args.runs < 1:
         ap.error(f'--runs {args.runs}: at least 1')
@@ -82,14 +85,15 @@ def main() -> int:
     runs = []
     for i in range(args.runs):
         for mode in MODES:
-            r = one_run(args.case, mode, root / f'{mode}-{i}',
-                        ['--no-plot'] if args.no_plot else [])
+            extra = ['--no-plot'] * args.no_plot + [a for kv in args.set for a in ('--set', kv)]
+            r = one_run(args.case, mode, root / f'{mode}-{i}', extra)
             runs.append(r)
             print(f'{mode:9s} run {i}: {r["wall_s"]:5.2f} s wall = start {r["start_s"]:4.2f} + '
                   f'test {r["test_s"]:4.2f} + stop {r["stop_s"]:4.2f} + report '
                   f'{r["report_s"]:4.2f} ({r["steps"]} steps, {r["steps_per_s"]:.0f} steps/s; '
                   f'load {r["loadavg_start"]:.2f})', flush=True)
-    result = {'case': args.case, 'runs_per_mode': args.runs, 'no_plot': args.no_plot}
+    result = {'case': args.case, 'runs_per_mode': args.runs, 'no_plot': args.no_plot,
+              'sets': args.set}
     for mode in MODES:
         mine = [r for r in runs if r['mode'] == mode]
         for key in ('wall_s', 'start_s', 'test_s', 'stop_s', 'report_s'):
