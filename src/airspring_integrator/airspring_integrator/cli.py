@@ -264,7 +264,7 @@ def cmd_run(args) -> int:
             p = _params(args)
         summ = run(p, backend=args.backend, bag=args.bag, quiet=False,
                    resume_last_step=last, live=_live(args), compose=args.compose,
-                   plot=not args.no_plot)
+                   plot=not args.no_plot, run_dir=args.run_dir)
     except PreflightError as exc:
         raise UsageError(str(exc)) from None
     except RunError as exc:
@@ -287,6 +287,47 @@ def cmd_run(args) -> int:
             print('airspring: warning: the record is incomplete'
                   + (f' ({summ["report_error"]})' if summ.get('report_error') else ''),
                   file=sys.stderr)
+    return code
+
+
+def cmd_batch(args) -> int:
+    import os
+
+    from airspring_integrator import batch
+
+    try:
+        jobs = batch.validate_jobs(args.jobs if args.jobs is not None else os.cpu_count() or 1)
+        vary = batch.parse_vary(args.vary or ())
+        tests = batch.plan(args.case or [], vary)
+        out = pathlib.Path(args.out) if args.out else batch.default_dir()
+        batch.check(tests, args.set or (), vary, out)
+        batch.make_dir(out)
+    except batch.BatchError as exc:
+        raise UsageError(str(exc)) from None
+    print(f'airspring: batch directory {out}: {len(tests)} tests, {jobs} at a time',
+          file=sys.stderr)
+    try:
+        rows = batch.run_batch(tests, args.set or (), out, jobs, compose=not args.separate,
+                               plot=args.plot,
+                               progress=lambda line: print(line, file=sys.stderr, flush=True))
+    except KeyboardInterrupt:
+        print(f'airspring: interrupted; the tests that ran are in {out / "batch.csv"}',
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    code = batch.exit_code(rows)
+    if args.json:
+        print(to_json(rows))
+    else:
+        width = max(len(r['test']) for r in rows)
+        for r in rows:
+            why = f'  {r["reason"]}' if r['reason'] else ''
+            print(f'{r["test"]:{width}s}  {r["final_state"]:9s} exit {r["exit_code"]}  '
+                  f'{r["wall_s"]:7.1f} s{why}')
+        print(f'figures of every test: {out / "batch.csv"} (and batch.json)')
+    failed = sum(r['exit_code'] != 0 for r in rows)
+    if failed:
+        print(f'airspring: {failed} of {len(rows)} tests did not finish with a complete record',
+              file=sys.stderr)
     return code
 
 
@@ -428,6 +469,9 @@ def build_parser() -> argparse.ArgumentParser:
                         'a vehicle with a corner on hw: that corner\'s nodes apart, each '
                         'simulated corner\'s three nodes in one process of its own (a vehicle '
                         'with no simulated corner is refused); default: one process per node')
+    p.add_argument('--run-dir', metavar='DIR', help='run directory to create for the logs, '
+                   'report.png and (without --bag) the bag (refused if it exists; default '
+                   'runs/<case>-<timestamp>)')
     p.add_argument('--resume', metavar='BAG', help='continue an interrupted test from the last '
                    'committed step of its bag, with the parameters recorded there')
     p.add_argument('--json', action='store_true', help='print the summary as JSON')
@@ -436,6 +480,35 @@ def build_parser() -> argparse.ArgumentParser:
                         'the same, and `airspring report BAG --plot FILE.png` draws it later')
     _live_options(p)
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser('batch', help='many simulated tests, a few at a time: every --case '
+                       'times every combination of the --vary values, one table of figures',
+                       description='Every --case times every combination of the --vary values '
+                       'is one test: `airspring run` on the sim backend, in a process and on a '
+                       'ROS domain of its own. Every test is checked before the first starts. '
+                       'The batch directory gets batch.csv and batch.json (one row per test: '
+                       'its values, exit code, final state, reason, wall time and figures), '
+                       'each test\'s run directory and logs/. Exit codes: 0 every test finished '
+                       'with a complete record, 1 one or more did not, 2 bad input (nothing '
+                       'started), 130 interrupted.')
+    p.add_argument('--case', action='append', help='case name (' + ', '.join(config.case_names())
+                   + ') or path to a case YAML file (repeatable: each is a test, times the '
+                   '--vary combinations)')
+    p.add_argument('--set', action='append', metavar='KEY=VALUE',
+                   help='override a parameter in every test (repeatable), SI units')
+    p.add_argument('--vary', action='append', metavar='KEY=V1,V2,...',
+                   help='one test per value (repeatable: every combination), SI units')
+    p.add_argument('--jobs', type=int, metavar='N', help='tests at a time (default: the '
+                   'number of CPUs)')
+    p.add_argument('--out', metavar='DIR', help='batch directory to create (refused if it '
+                   'exists; default runs/batch-<timestamp>)')
+    p.add_argument('--separate', action='store_true', help='each test\'s nodes in processes of '
+                   'their own (airspring run without --compose); default: each test in one '
+                   'process (airspring run --compose)')
+    p.add_argument('--plot', action='store_true', help='draw each test\'s report.png (about '
+                   '1 s a test; `airspring report BAG --plot FILE.png` draws one later)')
+    p.add_argument('--json', action='store_true', help='print the rows as JSON')
+    p.set_defaults(func=cmd_batch)
 
     p = sub.add_parser('report', help='summary and plot of a recorded test, from its bag')
     p.add_argument('bag', metavar='BAG')

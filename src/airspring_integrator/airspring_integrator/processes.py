@@ -49,8 +49,10 @@ class NodeProcess:
     def __init__(self, package: str, name: str, ros_args: Sequence[str] = (),
                  env: Optional[dict] = None, log: Optional[IO] = None,
                  prefix: Sequence[str] = (), pass_fds: Sequence[int] = (),
-                 args: Sequence[str] = ()):
-        """`args`: the executable's own arguments, before `--ros-args` and `ros_args`."""
+                 args: Sequence[str] = (), stdout: Optional[IO] = None):
+        """`args`: the executable's own arguments, before `--ros-args` and `ros_args`. Its
+        output goes to `log` (stdout and stderr), or with `stdout` its stdout there and its
+        stderr to `log`."""
         self.package = package
         self.name = name
         cmd = [*prefix, str(executable(package, name)), *args]
@@ -58,9 +60,10 @@ class NodeProcess:
             cmd += ['--ros-args', *ros_args]
         self.cmd = cmd
         self.popen = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL,
-                                      stdout=log if log is not None else subprocess.DEVNULL,
-                                      stderr=subprocess.STDOUT if log is not None
-                                      else subprocess.DEVNULL,
+                                      stdout=stdout if stdout is not None else (
+                                          log if log is not None else subprocess.DEVNULL),
+                                      stderr=(subprocess.STDOUT if stdout is None else log)
+                                      if log is not None else subprocess.DEVNULL,
                                       start_new_session=True, preexec_fn=die_with_parent,
                                       pass_fds=tuple(pass_fds))
         self.killed = False

@@ -213,12 +213,13 @@ def _default_dir(case: str) -> pathlib.Path:
 NO_BAG = ('off', 'none', 'no', 'false', 'null')
 
 
-def prepare(params: dict, bag: Optional[str], backend: str):
+def prepare(params: dict, bag: Optional[str], backend: str, run_dir: Optional[str] = None):
     """Validate what can be validated before anything starts; returns (run dir, bag path).
 
     With the replay backend `bag` is the recorded test to replay and the new bag goes to the
     default place; otherwise `bag` names the bag to create. The test itself is checked as
-    `airspring simulate` checks it (parameters, profile file, Eq. 28 bound).
+    `airspring simulate` checks it (parameters, profile file, Eq. 28 bound). `run_dir` is the
+    run directory to create instead of runs/<case>-<timestamp> (refused if it exists).
     """
     if '=' not in backend and backend not in BACKENDS:
         raise PreflightError(f'unknown backend {backend!r} (known: {", ".join(BACKENDS)})')
@@ -239,6 +240,12 @@ def prepare(params: dict, bag: Optional[str], backend: str):
         if not pathlib.Path(bag).is_dir():
             raise FileNotFoundError(f'bag {bag} does not exist')
         bag = None
+    if run_dir is not None:
+        out = pathlib.Path(run_dir)
+        if out.exists():
+            raise PreflightError(f'run directory {out} already exists (refusing to overwrite)')
+        bag_path = pathlib.Path(bag) if bag else out / 'bag'
+        return out, bag_path
     out = _default_dir(params['case'])
     n = 1
     while out.exists():
@@ -571,9 +578,10 @@ def _recorded_abort_reason(bag_path) -> str:
 def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
         quiet: bool = False, extra_env: Optional[dict] = None,
         resume_last_step: Optional[int] = None, live: Optional[tuple] = None,
-        compose: bool = False, plot: bool = True) -> dict:
+        compose: bool = False, plot: bool = True, run_dir: Optional[str] = None) -> dict:
     """Run one test; returns the summary (report.report_bag keys) with 'exit_code'. With
-    `plot` the run directory gets report.png too (the summary is the same without it).
+    `plot` the run directory gets report.png too (the summary is the same without it). The
+    run directory is `run_dir` (refused if it exists), else runs/<case>-<timestamp>.
 
     With `params['resume_from']` set (see `resume_parameters`) the new bag starts with the
     committed steps 0..resume_last_step of that bag and the integrator continues after them.
@@ -595,15 +603,16 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
         signal.signal(signal.SIGINT, _on_sigint)  # raises KeyboardInterrupt, and counts it
     from airspring_integrator import report as reportmod
 
-    out, bag_path = prepare(params, bag, backend)
+    out, bag_path = prepare(params, bag, backend, run_dir)
     # (a map of backends per specimen names sim and hw only: specimen_backends)
     if compose and '=' not in backend and backend not in topology.COMPOSED:
         raise PreflightError(f'--compose runs the nodes of the {" and ".join(topology.COMPOSED)}'
                              f' backends in one process; the {backend} backend has none')
     n_steps = int(round(params['duration'] / params['dt']))
     in_run_dir = bag_path == out / 'bag'
+    exact = run_dir is not None
     if in_run_dir:  # the default bag: in a run directory of its own, made atomically
-        out = _make_run_dir(out)
+        out = _make_run_dir(out, exact)
         bag_path = out / 'bag'
     lock = BagLock(bag_path)
     try:
@@ -612,7 +621,7 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
                                  'overwrite)')
         check_space(bag_path, n_steps)
         if not in_run_dir:
-            out = _make_run_dir(out)
+            out = _make_run_dir(out, exact)
         return _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env,
                           resume_last_step, n_steps, reportmod, live, compose, plot)
     finally:
@@ -642,8 +651,9 @@ def _import_plots_early():
     return thread
 
 
-def _make_run_dir(out: pathlib.Path) -> pathlib.Path:
-    """Create `out` (or `out-1`, `out-2`, ... if a run started in the same second has it)."""
+def _make_run_dir(out: pathlib.Path, exact: bool = False) -> pathlib.Path:
+    """Create `out` (or `out-1`, `out-2`, ... if a run started in the same second has it; with
+    `exact`, a PreflightError if it exists)."""
     base, n = out, 1
     while True:
         try:
@@ -651,6 +661,9 @@ def _make_run_dir(out: pathlib.Path) -> pathlib.Path:
             (out / 'logs').mkdir()
             return out
         except FileExistsError:
+            if exact:
+                raise PreflightError(f'run directory {out} already exists (refusing to '
+                                     'overwrite)') from None
             out = base.with_name(f'{base.name}-{n}')
             n += 1
         except OSError as exc:
