@@ -27,8 +27,13 @@ $(STAMP): requirements.txt | $(VENV)/bin/python
 	$(VENV)/bin/python scripts/repoint_cmake.py
 	touch $(STAMP)
 
+# The packages' bytecode, written once here: a process started with PYTHONDONTWRITEBYTECODE=1
+# (as on this project's machine) would otherwise compile all of them again at every start
+# (bench/README.md). A changed source is recompiled by Python itself (its mtime check).
 build: tools $(STAMP)
 	@$(ENV) colcon build $(COLCON_FLAGS) 2>&1 | tail -n 5; test $${PIPESTATUS[0]} -eq 0
+	@$(ENV) python -m compileall -q -j 0 build/airspring_*/airspring_*/ \
+		install/airspring_msgs/lib/python3.11/site-packages >/dev/null
 
 demo: build
 	$(ENV) airspring run --case paper-step-10kN

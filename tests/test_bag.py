@@ -384,3 +384,44 @@ def test_replay_rejects_bad_input(tmp_path, timed_bag):
         proc = subprocess.run([replay, *argv], capture_output=True, text=True, timeout=30)
         assert proc.returncode == 2, argv
         assert proc.stderr.startswith('error: ') and proc.stderr.count('\n') == 1, proc.stderr
+
+
+def test_a_bag_s_own_definitions_suffice_and_partial_ones_fall_back_to_the_stock_types(
+        tmp_path):
+    """An airspring bag embeds every type it holds with its dependencies: it is read with those
+    alone (no stock Jazzy store). A bag whose definition leaves a type out (here std_msgs/Header,
+    the command's header) is read with the stock and installed types, to the same message."""
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    from airspring_integrator.bag import reader as bag_reader
+    from airspring_integrator.bag.msgtypes import to_qos
+
+    type_name = 'airspring_msgs/msg/DisplacementCommand'
+    data = serialize_message(DisplacementCommand(step=7, stroke=0.0125))
+    whole = tmp_path / 'whole'
+    writer = BagWriter(whole)
+    writer.write('/displacement_command', type_name, airspring_ros.qos(topology.STEP_QOS),
+                 10**18, data)
+    writer.close()
+    with Reader(whole) as reader:
+        store = bag_reader._reader_store(reader)
+        assert 'geometry_msgs/msg/Point' not in store.fielddefs  # not the stock store
+        assert bag_reader._unresolved(store, [type_name]) == set()
+        full = reader.connections[0].msgdef.data
+    top = full.split('=' * 80)[0].strip()  # the command's own fields, not its dependencies
+    assert 'std_msgs/Header header' in top and 'MSG: std_msgs/Header' in full
+    assert bag_reader._unresolved(get_typestore(Stores.EMPTY), [type_name]) == {type_name}
+    partial = tmp_path / 'partial'
+    with Writer(partial, version=9) as w:
+        conn = w.add_connection('/displacement_command', type_name, msgdef=top,
+                                rihs01='RIHS01_' + '0' * 64,
+                                offered_qos_profiles=[to_qos(airspring_ros.qos(
+                                    topology.STEP_QOS))])
+        w.write(conn, 10**18, data)
+    with Reader(partial) as reader:
+        store = bag_reader._reader_store(reader)
+        assert 'geometry_msgs/msg/Point' in store.fielddefs  # the stock store
+    for bag in (whole, partial):
+        (_, msg), = read_bag(bag).topics['/displacement_command']
+        assert (msg.step, msg.stroke) == (7, 0.0125), bag

@@ -10,6 +10,7 @@ from typing import Iterable, Mapping, Optional, Sequence
 
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
+from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
@@ -81,15 +82,50 @@ def _open(path) -> tuple:
     return reader, complete, storage
 
 
+def _names(fielddef) -> set:
+    """The message types a rosbags field definition refers to (nested arrays and sequences
+    included)."""
+    kind, detail = fielddef
+    if kind == Nodetype.NAME:
+        return {detail}
+    if kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+        return _names(detail[0])
+    return set()
+
+
+def _unresolved(store: Typestore, types) -> set:
+    """`types` and every type their fields refer to, less those `store` defines."""
+    missing, todo, seen = set(), list(types), set()
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        if name not in store.fielddefs:
+            missing.add(name)
+            continue
+        for _, fielddef in store.fielddefs[name][1]:
+            todo.extend(_names(fielddef))
+    return missing
+
+
 def _reader_store(reader: Reader) -> Typestore:
-    """A typestore with the bag's own embedded definitions (falls back to the installed ones)."""
-    store = get_typestore(Stores.ROS2_JAZZY)
+    """A typestore with the bag's own embedded definitions. Those of an airspring bag define
+    every type it holds, with their dependencies: they go into an empty store, which takes no
+    import of rosbags' stock Jazzy store (about 0.1 s). A bag whose definitions leave a type
+    undefined gets the Jazzy store and the installed airspring_msgs for the rest."""
     embedded: dict = {}
     for conn in reader.connections:
-        if conn.msgdef.data and conn.msgtype not in store.fielddefs:
+        if conn.msgdef.data:
             embedded.update(get_types_from_msg(conn.msgdef.data, conn.msgtype))
+    used = {c.msgtype for c in reader.connections}
+    store = get_typestore(Stores.EMPTY)
     store.register(embedded)
-    missing = {c.msgtype for c in reader.connections} - set(store.fielddefs)
+    if not _unresolved(store, used):
+        return store
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register({k: v for k, v in embedded.items() if k not in store.fielddefs})
+    missing = used - set(store.fielddefs)
     if missing:
         store.register({k: v for k, v in _installed_types().items() if k in missing})
     return store
