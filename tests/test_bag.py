@@ -395,7 +395,7 @@ def test_a_bag_s_own_definitions_suffice_and_partial_ones_fall_back_to_the_stock
     from rosbags.typesys import Stores, get_typestore
 
     from airspring_integrator.bag import reader as bag_reader
-    from airspring_integrator.bag.msgtypes import to_qos
+    from airspring_integrator.bag.msgtypes import to_qos, unresolved
 
     type_name = 'airspring_msgs/msg/DisplacementCommand'
     data = serialize_message(DisplacementCommand(step=7, stroke=0.0125))
@@ -407,11 +407,11 @@ def test_a_bag_s_own_definitions_suffice_and_partial_ones_fall_back_to_the_stock
     with Reader(whole) as reader:
         store = bag_reader._reader_store(reader)
         assert 'geometry_msgs/msg/Point' not in store.fielddefs  # not the stock store
-        assert bag_reader._unresolved(store, [type_name]) == set()
+        assert unresolved(store, [type_name]) == set()
         full = reader.connections[0].msgdef.data
     top = full.split('=' * 80)[0].strip()  # the command's own fields, not its dependencies
     assert 'std_msgs/Header header' in top and 'MSG: std_msgs/Header' in full
-    assert bag_reader._unresolved(get_typestore(Stores.EMPTY), [type_name]) == {type_name}
+    assert unresolved(get_typestore(Stores.EMPTY), [type_name]) == {type_name}
     partial = tmp_path / 'partial'
     with Writer(partial, version=9) as w:
         conn = w.add_connection('/displacement_command', type_name, msgdef=top,
@@ -425,3 +425,29 @@ def test_a_bag_s_own_definitions_suffice_and_partial_ones_fall_back_to_the_stock
     for bag in (whole, partial):
         (_, msg), = read_bag(bag).topics['/displacement_command']
         assert (msg.step, msg.stroke) == (7, 0.0125), bag
+
+
+def test_the_writer_s_types_are_the_stock_store_s_without_it(tmp_path):
+    """The writer's store holds airspring_msgs and what a test's bag holds besides, read from
+    the installed .msg files into an empty store: each recorded type's definition and hash are
+    those rosbags' stock Jazzy store gives. A type outside them (std_msgs/Int64) is still
+    written, from the stock store."""
+    from airspring_integrator.bag.msgtypes import OTHER_RECORDED_TYPES, unresolved
+
+    lean, full = typestore(), typestore(full=True)
+    assert 'geometry_msgs/msg/Point' not in lean.fielddefs
+    assert 'geometry_msgs/msg/Point' in full.fielddefs
+    recorded = sorted({t for _, t, _ in topology.RECORDED_TOPICS})
+    assert OTHER_RECORDED_TYPES == ('std_msgs/msg/String',)
+    assert unresolved(lean, recorded) == set()
+    for name in recorded:
+        assert lean.generate_msgdef(name, ros_version=2) == \
+            full.generate_msgdef(name, ros_version=2), name
+        assert lean.hash_rihs01(name) == full.hash_rihs01(name), name
+    from std_msgs.msg import Int64
+    writer = BagWriter(tmp_path / 'bag')
+    writer.write('/count', 'std_msgs/msg/Int64', airspring_ros.qos(topology.STEP_QOS), 10**18,
+                 serialize_message(Int64(data=42)))
+    writer.close()
+    (_, msg), = read_bag(tmp_path / 'bag').topics['/count']
+    assert msg.data == 42

@@ -295,6 +295,9 @@ def _events_executor(context):
 PROGRESS_PERIOD = 0.1
 # [s] how often `airspring run` looks for a node process that has exited while a test runs
 PROCESS_CHECK_PERIOD = 0.05
+# [s] how often it looks for the integrator's exit once the test's final status is in (no
+# status wakes it any more; up to 0.1 s of every test's end went to a longer wait)
+FINAL_POLL = 0.01
 
 
 class _Monitor:
@@ -349,6 +352,11 @@ class _Monitor:
         if state != self._shown[0] or now - self._shown[1] >= PROGRESS_PERIOD:
             self._shown = (state, now)
             self._progress(self.last)
+
+    @property
+    def final(self) -> bool:
+        """Whether the integrator's last status is a final one (DONE or ABORTED)."""
+        return self._last is not None and TestState(state_and_step(self._last)[0]).final
 
     @property
     def last(self):
@@ -791,7 +799,7 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
                 plots_import = _import_plots_early()
             checked = -float('inf')
             while integrator.poll() is None:
-                monitor.spin(0.1)
+                monitor.spin(FINAL_POLL if monitor.final else 0.1)
                 _raise_if_interrupted()
                 now = time.monotonic()
                 if now - checked < PROCESS_CHECK_PERIOD:

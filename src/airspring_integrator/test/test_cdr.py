@@ -67,7 +67,7 @@ def test_encoded_messages_read_back_with_rclpy_and_rosbags(type_name):
     cls = message_class(type_name)
     encoder = cdr.encoder(cls)
     assert encoder is not None, f'{type_name} is flat'
-    store = typestore()
+    store = typestore(full=True)  # rosbags' own stock definitions, Int64 included
     rng = random.Random(type_name)
     for _ in range(300):
         msg = random_message(cls, rng)

@@ -10,11 +10,10 @@ from typing import Iterable, Mapping, Optional, Sequence
 
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
-from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from airspring_integrator.bag.msgtypes import _installed_types
+from airspring_integrator.bag.msgtypes import _installed_types, unresolved
 from airspring_integrator.bag.recovery import _closed_cleanly, _one_line, reindex
 from airspring_integrator.bag.writer import KEY_TEST_PARAMETERS
 
@@ -82,33 +81,6 @@ def _open(path) -> tuple:
     return reader, complete, storage
 
 
-def _names(fielddef) -> set:
-    """The message types a rosbags field definition refers to (nested arrays and sequences
-    included)."""
-    kind, detail = fielddef
-    if kind == Nodetype.NAME:
-        return {detail}
-    if kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
-        return _names(detail[0])
-    return set()
-
-
-def _unresolved(store: Typestore, types) -> set:
-    """`types` and every type their fields refer to, less those `store` defines."""
-    missing, todo, seen = set(), list(types), set()
-    while todo:
-        name = todo.pop()
-        if name in seen:
-            continue
-        seen.add(name)
-        if name not in store.fielddefs:
-            missing.add(name)
-            continue
-        for _, fielddef in store.fielddefs[name][1]:
-            todo.extend(_names(fielddef))
-    return missing
-
-
 def _reader_store(reader: Reader) -> Typestore:
     """A typestore with the bag's own embedded definitions. Those of an airspring bag define
     every type it holds, with their dependencies: they go into an empty store, which takes no
@@ -121,7 +93,7 @@ def _reader_store(reader: Reader) -> Typestore:
     used = {c.msgtype for c in reader.connections}
     store = get_typestore(Stores.EMPTY)
     store.register(embedded)
-    if not _unresolved(store, used):
+    if not unresolved(store, used):
         return store
     store = get_typestore(Stores.ROS2_JAZZY)
     store.register({k: v for k, v in embedded.items() if k not in store.fielddefs})

@@ -117,6 +117,8 @@ class BagWriter:
         key = (topic, type_name)
         connection = self._connections.get(key)
         if connection is None:
+            if type_name not in self._typestore.fielddefs:  # not a test's own: the stock types
+                self._typestore = typestore(full=True)
             try:
                 connection = self._writer.add_connection(
                     topic, type_name, typestore=self._typestore,
