@@ -33,7 +33,7 @@ $(STAMP): requirements.txt | $(VENV)/bin/python
 build: tools $(STAMP)
 	@$(ENV) colcon build $(COLCON_FLAGS) 2>&1 | tail -n 5; test $${PIPESTATUS[0]} -eq 0
 	@$(ENV) python -m compileall -q -j 0 build/airspring_*/airspring_*/ \
-		install/airspring_msgs/lib/python3.11/site-packages >/dev/null
+		install/airspring_msgs/lib/python3.11/site-packages
 
 demo: build
 	$(ENV) airspring run --case paper-step-10kN

@@ -178,7 +178,7 @@ def test_ctrl_c_stops_the_running_test_keeps_its_bag_and_lists_the_rest(tmp_path
     assert proc.returncode == 130, stderr[-3000:]
     assert 'Traceback' not in stderr
     first, *rest = rows(tmp_path / 'b' / 'batch.csv')
-    assert first['exit_code'] == '130' and first['final_state'] in ('ABORTED', 'INTERRUPTED')
+    assert first['exit_code'] == '130' and first['final_state'] == 'ABORTED', first
     assert [r['final_state'] for r in rest] == ['NOT_STARTED', 'NOT_STARTED']
     assert not (tmp_path / 'b' / f'002-{CASE}-damping=100').exists()
     steps = int(first['steps'])

@@ -23,28 +23,35 @@ stops `airspring run` (each aborts and keeps its bag), and the tests not started
 such.
 """
 
-import datetime
 import itertools
 import json
 import math
+import os
 import pathlib
 import re
+import signal
 import time
 from dataclasses import dataclass
 from typing import Callable, Optional, Sequence
 
 from airspring_integrator import config
 from airspring_integrator.processes import NodeProcess, stop_all
-from airspring_integrator.run import prepare
+from airspring_integrator.run import _default_dir, prepare
 
 # Summary entries that are not figures of the test (the series, paths, lists).
 NOT_FIGURES = ('series', 'bag', 'run_dir', 'test_id', 'limit_events', 'restarts', 'case',
                'exit_code')
-HEAD = ('test', 'case', 'exit_code', 'final_state', 'test_finished', 'record_complete',
-        'reason', 'wall_s')
+ROW_HEAD = ('test', 'case', 'exit_code', 'final_state', 'test_finished', 'record_complete',
+            'reason', 'wall_s')
 NOT_STARTED = 'NOT_STARTED'
 # The most tests at a time: each claims a ROS domain, and there are 232 (isolation.py).
 MAX_JOBS = 64
+# [characters] a test's directory name at most (the index keeps names apart; the values are
+# in the table)
+MAX_NAME = 120
+# [s] a running test's time to abort and report after Ctrl-C, before it is stopped harder (a
+# second Ctrl-C stops it harder at once)
+STOP_GRACE = 30.0
 
 
 class BatchError(ValueError):
@@ -52,7 +59,7 @@ class BatchError(ValueError):
 
 
 @dataclass(frozen=True)
-class Test:
+class Planned:
     """One test of the batch: its case, its varied `--set` items and its directory name."""
 
     index: int
@@ -66,7 +73,7 @@ class Test:
 
 def parse_vary(items: Sequence[str]) -> list:
     """`KEY=V1,V2,...` items -> [(key, [text, ...]), ...], each value checked as `--set` would
-    check it; a key given twice, or with no value, is refused."""
+    check it; a key given twice, or with no value, is refused. (A value cannot hold a comma.)"""
     out, seen = [], set()
     for item in items:
         key, eq, text = item.partition('=')
@@ -93,26 +100,35 @@ def _slug(text: str) -> str:
     return re.sub(r'[^A-Za-z0-9_.=+-]+', '_', text)
 
 
+def _case_label(case: Optional[str]) -> str:
+    """A case's name in a test's name: the name, or a case file's name without .yaml."""
+    if not case:
+        return 'custom'
+    name = pathlib.Path(case).name
+    return re.sub(r'\.ya?ml$', '', name)
+
+
 def plan(cases: Sequence[Optional[str]], vary: Sequence[tuple]) -> list:
     """Every case times every combination of the varied values, in order (the last `--vary`
-    changing fastest)."""
+    changing fastest). A test's name is its index, case and values, cut to MAX_NAME
+    characters."""
     keys = [k for k, _ in vary]
     tests = []
     for case in cases or [None]:
-        stem = pathlib.Path(case).stem if case else 'custom'
         for combo in itertools.product(*(values for _, values in vary)):
             index = len(tests) + 1
             varied = tuple(zip(keys, combo))
-            name = '-'.join([f'{index:03d}', stem, *(f'{k}={v}' for k, v in varied)])
-            tests.append(Test(index, case, varied, _slug(name)))
+            name = '-'.join([f'{index:03d}', _case_label(case),
+                             *(f'{k}={v}' for k, v in varied)])
+            tests.append(Planned(index, case, varied, _slug(name)[:MAX_NAME]))
     return tests
 
 
-def check(tests: Sequence[Test], common: Sequence[str], vary: Sequence[tuple],
+def check(tests: Sequence[Planned], common: Sequence[str], vary: Sequence[tuple],
           out: pathlib.Path) -> None:
     """Every test's parameters and pre-flight checks, as `airspring run` makes them, and the
     batch directory's name; the first failure as a BatchError naming the test."""
-    both = sorted({k for k, _ in vary} & set(config.parse_sets(common)))
+    both = sorted({k for k, _ in vary} & {item.partition('=')[0].strip() for item in common})
     if both:
         raise BatchError(f'{both[0]} is given in both --set and --vary; give it in one')
     if out.exists():
@@ -127,15 +143,15 @@ def check(tests: Sequence[Test], common: Sequence[str], vary: Sequence[tuple],
 
 
 def default_dir() -> pathlib.Path:
-    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
-    return pathlib.Path('runs') / f'batch-{stamp}'
+    """runs/batch-<timestamp>"""
+    return _default_dir('batch')
 
 
 def _flat(summary: dict) -> dict:
     """The summary's figures: scalars as they are, a per-specimen mapping as key.name."""
     out = {}
     for key, value in summary.items():
-        if key in NOT_FIGURES or key in HEAD:
+        if key in NOT_FIGURES or key in ROW_HEAD:
             continue
         if isinstance(value, dict):
             for sub, v in value.items():
@@ -146,7 +162,26 @@ def _flat(summary: dict) -> dict:
     return out
 
 
-def _row(t: Test, code: Optional[int], summary: dict, wall: Optional[float],
+def read_summary(path: pathlib.Path) -> dict:
+    """The summary `airspring run --json` printed: the last line of its stdout that is a JSON
+    object ({} if none)."""
+    try:
+        lines = path.read_text(errors='replace').splitlines()
+    except OSError:
+        return {}
+    for line in reversed(lines):
+        line = line.strip()
+        if line.startswith('{'):
+            try:
+                found = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if isinstance(found, dict):
+                return found
+    return {}
+
+
+def _row(t: Planned, code: Optional[int], summary: dict, wall: Optional[float],
          log: pathlib.Path) -> dict:
     row = {'test': t.name, 'case': t.case or '', **dict(t.varied)}
     if code is None:
@@ -194,67 +229,88 @@ def write_tables(out: pathlib.Path, rows: Sequence[dict]) -> None:
     tmp.replace(out / 'batch.json')
 
 
-def run_batch(tests: Sequence[Test], common: Sequence[str], out: pathlib.Path, jobs: int,
+def run_batch(tests: Sequence[Planned], common: Sequence[str], out: pathlib.Path, jobs: int,
               compose: bool = True, plot: bool = False,
               progress: Optional[Callable[[str], None]] = None) -> list:
     """Run `tests`, at most `jobs` at a time; returns their rows (in the tests' order).
 
-    A KeyboardInterrupt stops the running tests (SIGINT, as Ctrl-C stops `airspring run`),
-    writes the tables with the tests not started marked so, and is raised again."""
+    A Ctrl-C (SIGINT; only counted while this runs, so that it cannot land between a test's
+    start and its bookkeeping) stops the running tests as Ctrl-C stops `airspring run`: they
+    abort and keep their bags, within STOP_GRACE s or at once on a second Ctrl-C. The tables
+    then list the tests not started as such, and KeyboardInterrupt is raised. On any other
+    error the running tests are stopped too, and the tables written, before it is raised."""
     logs = out / 'logs'
     logs.mkdir(parents=True, exist_ok=True)
     rows: dict = {}
     pending = list(tests)
     running: dict = {}  # NodeProcess -> (test, start time, files)
-    done = 0
+    interrupts = [0]
 
     def finish(proc: NodeProcess, code: int) -> None:
-        nonlocal done
-        t, start, files = running.pop(proc)
+        t, start, files = running[proc]
         for f in files:
             f.close()
-        try:
-            summary = json.loads((logs / f'{t.name}.json').read_text() or '{}')
-        except json.JSONDecodeError:
-            summary = {}
-        rows[t.index] = _row(t, code, summary, time.monotonic() - start,
-                             logs / f'{t.name}.log')
-        done += 1
+        rows[t.index] = _row(t, code, read_summary(logs / f'{t.name}.json'),
+                             time.monotonic() - start, logs / f'{t.name}.log')
+        del running[proc]
         write_tables(out, [rows[k] for k in sorted(rows)])
         if progress is not None:
             row = rows[t.index]
             why = f': {row["reason"]}' if row['reason'] else ''
-            progress(f'[{done}/{len(tests)}] {t.name}: {row["final_state"]} '
+            progress(f'[{len(rows)}/{len(tests)}] {t.name}: {row["final_state"]} '
                      f'(exit {code}) in {row["wall_s"]:.1f} s{why}')
 
+    def stop_running() -> None:
+        procs = list(running)
+        for proc in procs:
+            proc.send(signal.SIGINT)
+        deadline = time.monotonic() + STOP_GRACE
+        seen = interrupts[0]
+        while any(p.poll() is None for p in procs) and time.monotonic() < deadline and \
+                interrupts[0] <= seen:
+            time.sleep(0.05)
+        for proc, code in zip(procs, stop_all(procs, grace=3.0)):
+            finish(proc, code)
+
+    def on_sigint(signum, frame):
+        interrupts[0] += 1
+
+    previous = signal.signal(signal.SIGINT, on_sigint)
     try:
-        while pending or running:
-            while pending and len(running) < jobs:
-                t = pending.pop(0)
+        while (pending or running) and not interrupts[0]:
+            while pending and len(running) < jobs and not interrupts[0]:
+                t = pending[0]
                 args = ['run', *(['--case', t.case] if t.case else []),
                         *itertools.chain.from_iterable(('--set', s) for s in t.sets(common)),
                         '--run-dir', str(out / t.name), '--json',
                         *(['--compose'] if compose else []), *([] if plot else ['--no-plot'])]
-                stdout = open(logs / f'{t.name}.json', 'w')
-                log = open(logs / f'{t.name}.log', 'w')
-                proc = NodeProcess('airspring_integrator', 'airspring', args=args, log=log,
-                                   stdout=stdout)
-                running[proc] = (t, time.monotonic(), (stdout, log))
+                files = (open(logs / f'{t.name}.json', 'w'), open(logs / f'{t.name}.log', 'w'))
+                try:
+                    proc = NodeProcess('airspring_integrator', 'airspring', args=args,
+                                       log=files[1], stdout=files[0])
+                except BaseException:
+                    for f in files:
+                        f.close()
+                    raise
+                running[proc] = (t, time.monotonic(), files)
+                pending.pop(0)
             for proc in list(running):
                 code = proc.poll()
                 if code is not None:
                     finish(proc, code)
             time.sleep(0.05)
-    except KeyboardInterrupt:
-        # the tests running stop as `airspring run` does on Ctrl-C: they abort and keep their
-        # bags (a grace long enough for the abort and the report)
-        procs = list(running)
-        for proc, code in zip(procs, stop_all(procs, grace=30.0)):
-            finish(proc, code)
-        for t in pending:
-            rows[t.index] = _row(t, None, {}, None, logs / f'{t.name}.log')
-        write_tables(out, [rows[k] for k in sorted(rows)])
-        raise
+    finally:
+        try:
+            if running:
+                stop_running()
+            for t in tests:
+                if t.index not in rows:
+                    rows[t.index] = _row(t, None, {}, None, logs / f'{t.name}.log')
+            write_tables(out, [rows[k] for k in sorted(rows)])
+        finally:
+            signal.signal(signal.SIGINT, previous)
+    if interrupts[0]:
+        raise KeyboardInterrupt
     return [rows[k] for k in sorted(rows)]
 
 
@@ -276,7 +332,17 @@ def validate_jobs(jobs: int) -> int:
     return jobs
 
 
+def default_jobs() -> int:
+    """The CPUs this process may run on, at most MAX_JOBS."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # (not Linux)
+        cpus = os.cpu_count() or 1
+    return max(1, min(cpus, MAX_JOBS))
+
+
 def exit_code(rows: Sequence[dict]) -> int:
     """0 when every test finished with a complete record, else 1."""
-    return 0 if rows and all(r['exit_code'] == 0 for r in rows) else 1
+    return 0 if rows and all(r['exit_code'] == 0 and r['test_finished'] and r['record_complete']
+                             for r in rows) else 1
 

@@ -291,12 +291,11 @@ def cmd_run(args) -> int:
 
 
 def cmd_batch(args) -> int:
-    import os
-
     from airspring_integrator import batch
 
     try:
-        jobs = batch.validate_jobs(args.jobs if args.jobs is not None else os.cpu_count() or 1)
+        jobs = batch.validate_jobs(args.jobs if args.jobs is not None else
+                                   batch.default_jobs())
         vary = batch.parse_vary(args.vary or ())
         tests = batch.plan(args.case or [], vary)
         out = pathlib.Path(args.out) if args.out else batch.default_dir()
@@ -314,6 +313,9 @@ def cmd_batch(args) -> int:
         print(f'airspring: interrupted; the tests that ran are in {out / "batch.csv"}',
               file=sys.stderr)
         return EXIT_INTERRUPTED
+    except OSError as exc:  # after the start: not bad input (the running tests are stopped)
+        print(f'airspring: error: the batch stopped: {exc}', file=sys.stderr)
+        return EXIT_FAILED
     code = batch.exit_code(rows)
     if args.json:
         print(to_json(rows))
@@ -497,9 +499,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--set', action='append', metavar='KEY=VALUE',
                    help='override a parameter in every test (repeatable), SI units')
     p.add_argument('--vary', action='append', metavar='KEY=V1,V2,...',
-                   help='one test per value (repeatable: every combination), SI units')
+                   help='one test per value (repeatable: every combination), SI units; a '
+                   'value cannot hold a comma')
     p.add_argument('--jobs', type=int, metavar='N', help='tests at a time (default: the '
-                   'number of CPUs)')
+                   'number of CPUs, at most 64)')
     p.add_argument('--out', metavar='DIR', help='batch directory to create (refused if it '
                    'exists; default runs/batch-<timestamp>)')
     p.add_argument('--separate', action='store_true', help='each test\'s nodes in processes of '

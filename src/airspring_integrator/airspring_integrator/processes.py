@@ -59,11 +59,14 @@ class NodeProcess:
         if ros_args:
             cmd += ['--ros-args', *ros_args]
         self.cmd = cmd
+        if stdout is not None:
+            out, err = stdout, log if log is not None else subprocess.DEVNULL
+        elif log is not None:
+            out, err = log, subprocess.STDOUT
+        else:
+            out = err = subprocess.DEVNULL
         self.popen = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL,
-                                      stdout=stdout if stdout is not None else (
-                                          log if log is not None else subprocess.DEVNULL),
-                                      stderr=(subprocess.STDOUT if stdout is None else log)
-                                      if log is not None else subprocess.DEVNULL,
+                                      stdout=out, stderr=err,
                                       start_new_session=True, preexec_fn=die_with_parent,
                                       pass_fds=tuple(pass_fds))
         self.killed = False

@@ -10,7 +10,7 @@ from typing import Any, Optional
 from rosbags.interfaces import Nodetype, Qos, QosDurability, QosHistory, QosLiveliness
 from rosbags.interfaces import QosReliability
 from rosbags.interfaces import QosTime
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 from airspring_core import topology
@@ -71,7 +71,7 @@ def _package_type(name: str) -> dict:
     try:
         path = pathlib.Path(get_package_share_directory(package)) / 'msg' / f'{stem}.msg'
         return get_types_from_msg(path.read_text(), name)
-    except (PackageNotFoundError, OSError):
+    except (PackageNotFoundError, OSError, TypesysError):
         raise FileNotFoundError(f'no installed definition of {name}') from None
 
 

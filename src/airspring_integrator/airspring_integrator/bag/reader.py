@@ -10,7 +10,8 @@ from typing import Iterable, Mapping, Optional, Sequence
 
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.interfaces import MessageDefinitionFormat
+from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 from airspring_integrator.bag.msgtypes import _installed_types, unresolved
@@ -88,8 +89,11 @@ def _reader_store(reader: Reader) -> Typestore:
     undefined gets the Jazzy store and the installed airspring_msgs for the rest."""
     embedded: dict = {}
     for conn in reader.connections:
-        if conn.msgdef.data:
-            embedded.update(get_types_from_msg(conn.msgdef.data, conn.msgtype))
+        if conn.msgdef.data and conn.msgdef.format == MessageDefinitionFormat.MSG:
+            try:
+                embedded.update(get_types_from_msg(conn.msgdef.data, conn.msgtype))
+            except TypesysError:  # (a definition rosbags cannot parse: the stock types may do)
+                pass
     used = {c.msgtype for c in reader.connections}
     store = get_typestore(Stores.EMPTY)
     store.register(embedded)

@@ -83,7 +83,7 @@ class BagWriter:
         if self.path.exists():
             raise FileExistsError(f'bag {self.path} exists already; choose a new output path')
         self.storage = storage
-        self._typestore = typestore()
+        self._typestore, self._full = typestore(), False
         self._writer = _Writer(self.path, version=BAG_VERSION,
                                storage_plugin=StoragePlugin[storage.upper()])
         try:
@@ -117,8 +117,8 @@ class BagWriter:
         key = (topic, type_name)
         connection = self._connections.get(key)
         if connection is None:
-            if type_name not in self._typestore.fielddefs:  # not a test's own: the stock types
-                self._typestore = typestore(full=True)
+            if type_name not in self._typestore.fielddefs and not self._full:
+                self._typestore, self._full = typestore(full=True), True  # the stock types
             try:
                 connection = self._writer.add_connection(
                     topic, type_name, typestore=self._typestore,
