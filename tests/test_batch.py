@@ -82,6 +82,11 @@ def test_every_combination_is_a_test_in_order_with_its_values(grid):
     # one progress line per test on stderr, and the table on stdout
     assert len(re.findall(r'^\[\d/4\] .*: DONE \(exit 0\)', out.stderr, re.M)) == 4
     assert out.stdout.count(' DONE ') == 4 and 'batch.csv' in out.stdout
+    # the terminal table shows each test's headline figures, as batch.csv has them
+    for r, line in zip(table, out.stdout.splitlines()):
+        assert line.startswith(r['test'] + ' ')
+        for key, unit in (('peak_displacement', 'm'), ('peak_force', 'N')):
+            assert f'{key} {float(r[key]):.4g} {unit}' in line, line
 
 
 def test_each_row_is_the_numerical_solution_of_its_parameters(grid):

@@ -290,6 +290,12 @@ def cmd_run(args) -> int:
     return code
 
 
+# The figures `airspring batch` shows per test on the terminal (batch.csv has them all): the
+# SDOF test's, then a vehicle's ride figures.
+BATCH_FIGURES = ('peak_displacement', 'period', 'peak_force', 'body_acceleration_rms',
+                 'body_acceleration_wk_rms')
+
+
 def cmd_batch(args) -> int:
     from airspring_integrator import batch
 
@@ -323,8 +329,11 @@ def cmd_batch(args) -> int:
         width = max(len(r['test']) for r in rows)
         for r in rows:
             why = f'  {r["reason"]}' if r['reason'] else ''
-            print(f'{r["test"]:{width}s}  {r["final_state"]:9s} exit {r["exit_code"]}  '
-                  f'{r["wall_s"]:7.1f} s{why}')
+            wall = f'{r["wall_s"]:7.1f} s' if r['wall_s'] != '' else ' ' * 9
+            figures = ''.join(f'  {k} {r[k]:.4g} {UNITS[k]}' for k in BATCH_FIGURES
+                              if isinstance(r.get(k), float) and math.isfinite(r[k]))
+            print(f'{r["test"]:{width}s}  {r["final_state"]:11s} exit {r["exit_code"]!s:3s} '
+                  f'{wall}{figures}{why}')
         print(f'figures of every test: {out / "batch.csv"} (and batch.json)')
     failed = sum(r['exit_code'] != 0 for r in rows)
     if failed:
