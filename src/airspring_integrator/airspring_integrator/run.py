@@ -419,6 +419,9 @@ class _Monitor:
         self._rclpy.try_shutdown(context=self.context)
 
 
+_STATUS_CALLBACK = _Monitor._on_status.__code__  # (see _in_status_callback)
+
+
 def _printer(total_steps: int, stream=sys.stderr):
     state = {'t': 0.0}
 
@@ -555,9 +558,23 @@ def _spawning(frame) -> bool:
     return False
 
 
+def _in_status_callback(frame) -> bool:
+    """Whether `frame` or a caller of it is the monitor's status callback. rclpy's executor runs
+    it from C++, where a KeyboardInterrupt raised inside it is caught and logged as a FATAL
+    "Exception in 'subscriptions' callback" with its traceback. A SIGINT that came while the
+    executor waited is handled at the first Python line it runs, most often this callback's (a
+    status comes every step), so there the handler only counts it; the run's loop raises it
+    once `spin_once` has returned (_raise_if_interrupted)."""
+    while frame is not None:
+        if frame.f_code is _STATUS_CALLBACK:
+            return True
+        frame = frame.f_back
+    return False
+
+
 def _on_sigint(signum, frame):
     SIGINTS[0] += 1
-    if not _spawning(frame):
+    if not _spawning(frame) and not _in_status_callback(frame):
         SIGINTS[1] = SIGINTS[0]
         raise KeyboardInterrupt
 
