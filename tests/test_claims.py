@@ -18,7 +18,7 @@ def test_table_file_is_refused_by_run_exactly_as_simulate_refuses_it(tmp_path):
 
 
 def test_a_reaction_the_recorder_missed_is_the_force_the_integrators_status_committed(tmp_path):
-    """README, "Crashes": should the recorder discover a restarted node a step or two late, the
+    """README, "Crashes": should a bag still lack a step's reaction, the
     force of those steps is taken from the integrator's status, which carries the force it
     committed (the measured stroke of those steps is unknown: NaN)."""
     import math

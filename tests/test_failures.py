@@ -252,6 +252,39 @@ def test_the_abort_reason_is_read_from_the_bag_when_the_monitor_missed_it(aborte
     assert _recorded_abort_reason(bag.parent / 'no-such-bag') == ''
 
 
+@pytest.mark.parametrize('node', ['integrator', 'rig'])
+def test_a_node_that_crashes_on_a_bug_is_named_with_its_error(tmp_path, node):
+    """An uncaught exception in a node (a bug) ends its process with exit code 70, its
+    traceback in its log (airspring_ros.run_nodes), and `airspring run` exits 1 naming that
+    error: it is not taken for a test's abort (exit 1 of the integrator), whose reason would
+    then be missing ("UNKNOWN"). The bug is injected into the node's process by a
+    sitecustomize module on PYTHONPATH: its constructor raises."""
+    inject = tmp_path / 'inject'
+    inject.mkdir()
+    module, cls = {'integrator': ('airspring_integrator.integrator_node', 'IntegratorNode'),
+                   'rig': ('airspring_rig_sim.rig_node', 'RigNode')}[node]
+    (inject / 'sitecustomize.py').write_text(
+        'import sys\n'
+        f'if sys.argv and sys.argv[0].endswith("/{node}"):\n'
+        f'    from {module} import {cls}\n'
+        '    def broken(self, **kw):\n'
+        '        raise AttributeError("injected fault: no attribute _answer_topics")\n'
+        f'    {cls}.__init__ = broken\n')
+    env = {**os.environ, 'PYTHONPATH': f'{inject}:{os.environ["PYTHONPATH"]}'}
+    out = airspring('run', '--case', CASE, '--bag', 'bag', '--json', '--no-plot', cwd=tmp_path,
+                    env=env)
+    assert out.returncode == 1, out.stderr
+    summary = json.loads(out.stdout)
+    error = f'{node}: AttributeError: injected fault: no attribute _answer_topics'
+    # (a rig-side node's error comes as the abort `airspring run` requested)
+    prefix = {'integrator': '', 'rig': 'aborted by another node: airspring run: '}[node]
+    assert summary['reason'] == prefix + error and summary['test_finished'] is False
+    assert f'airspring: test not finished: {prefix}{error}' in out.stderr
+    assert 'Traceback' not in out.stderr  # (the traceback is in the node's log)
+    log = (pathlib.Path(tmp_path) / summary['run_dir'] / 'logs' / f'{node}.log').read_text()
+    assert 'Traceback (most recent call last)' in log and f'File "{inject}' in log
+
+
 def test_report_of_an_aborted_bag_exits_1(aborted_bag, tmp_path):
     bag, _ = aborted_bag
     out = airspring('report', str(bag), '--json', cwd=tmp_path)

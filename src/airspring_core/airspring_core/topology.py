@@ -42,6 +42,11 @@ ABORT_REQUEST = 'abort_request'
 # final status is in the bag. (Waiting for DDS acknowledgements instead costs about 3 s at the
 # end of every test: Fast DDS's reliable readers acknowledge with its periodic heartbeat.)
 RECORDER_FINAL = 'recorder/final'
+# While the test holds, the header stamp [ns] of the last message the recorder recorded on each
+# answer topic (std_msgs/String, airspring_core.receipts; not recorded): in a watchdog hold the
+# integrator accepts an answer only once the recorder has that very message. Latched
+# (PARAMETERS_QOS), so the last receipts reach an integrator that matches late.
+RECORDER_RECEIPTS = 'recorder/receipts'
 # Inside the simulated rig: the actuator's held stroke to the specimen, the specimen's force back.
 SPECIMEN_STROKE = 'specimen/stroke'
 SPECIMEN_FORCE = 'specimen/force'
@@ -254,7 +259,7 @@ NODES: Dict[str, NodeSpec] = {
         publishes=(DISPLACEMENT_COMMAND, PRESSURE_SETPOINT, STATUS, LIMIT_EVENT, TEST_PARAMETERS,
                    MATCHED),
         subscribes=(REACTION, PRESSURE, MATCHED, RECORDER_COMMITTED, RECORDER_FINAL,
-                    ABORT_REQUEST)),
+                    RECORDER_RECEIPTS, ABORT_REQUEST)),
     # The simulated rig holds the stroke and passes it to the specimen; the hardware rig reads
     # the load cell itself (it publishes no specimen topics).
     'rig': NodeSpec(publishes=(REACTION, SPECIMEN_STROKE, MATCHED),
@@ -271,8 +276,8 @@ NODES: Dict[str, NodeSpec] = {
     # `airspring run`'s own node: the progress shown, the operator's abort (MONITOR)
     'airspring_run': NodeSpec(publishes=(ABORT_REQUEST, MATCHED), subscribes=(STATUS,)),
     # (its STATUS and ABORT_REQUEST only when it cannot write the bag)
-    'recorder': NodeSpec(publishes=(MATCHED, RECORDER_COMMITTED, RECORDER_FINAL, STATUS,
-                                    ABORT_REQUEST),
+    'recorder': NodeSpec(publishes=(MATCHED, RECORDER_COMMITTED, RECORDER_FINAL,
+                                    RECORDER_RECEIPTS, STATUS, ABORT_REQUEST),
                          subscribes=tuple(name for name, _, _ in RECORDED_TOPICS)),
 }
 
@@ -337,6 +342,7 @@ COMPOSED_LOCAL_TOPICS = LOCAL_TOPICS + (DISPLACEMENT_COMMAND, PRESSURE_SETPOINT,
 EXIT_OK = 0
 EXIT_ABORTED = 1
 EXIT_BAD_PARAMETER = 2
+EXIT_CRASHED = 70  # an unexpected exception (its traceback on stderr): a bug, not the test's end
 
 
 def recorded_publishers(nodes, specimens=('',)) -> Dict[str, int]:

@@ -281,7 +281,7 @@ def cmd_run(args) -> int:
             print(f'airspring: test not finished: {summ["reason"] or summ["final_state"]}',
                   file=sys.stderr)
         if summ.get('committed_steps') == 0:
-            print('airspring: interrupted before any step was committed: nothing of the test is recorded',
+            print('airspring: no step was committed: nothing of the test is recorded',
                   file=sys.stderr)
         elif not summ['record_complete']:
             print('airspring: warning: the record is incomplete'

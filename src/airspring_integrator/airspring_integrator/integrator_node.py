@@ -8,7 +8,9 @@ set-point on the specimen's topics (`fl/displacement_command`, ..., topology.spe
 commits step n once every specimen's reaction and pressure of step n is in. Services start_test, pause_test, resume_test and abort_test
 (std_srvs/Trigger). A watchdog timer holds the test (re-sending the awaited command) when no
 measurement arrives in `step_timeout` (re-sending to the specimens that have not answered)
-and aborts after `abort_timeout`. When the test ends the node publishes DONE (or ABORTED) and
+and aborts after `abort_timeout`; in such a hold an answer is accepted only once the recorder has
+recorded that very message (`recorder/receipts`, airspring_core.receipts), so that a restarted
+node's answers are all in the bag. When the test ends the node publishes DONE (or ABORTED) and
 exits with 0 (1 on abort) once the recorder reports that status committed (`recorder/final`, at
 most FINAL_WAIT s; without a recorder, once DDS has it acknowledged). No callback blocks; the
 loop is driven by message arrivals.
@@ -17,7 +19,7 @@ loop is driven by message arrivals.
 import json
 import time
 
-from airspring_core import auth
+from airspring_core import auth, receipts
 from airspring_msgs.msg import (DisplacementCommand, LimitEvent, PressureMeasurement,
                                 PressureSetpoint, ReactionMeasurement, TestStatus)
 from rclpy.duration import Duration
@@ -86,6 +88,7 @@ class IntegratorNode(Node):
         self._ready_since = None
         self._status_at = 0.0
         self._watchdog_hold = False
+        self._receipts = receipts.ReceiptGate()  # a watchdog hold's answers, until recorded
         self._wait_for = [n.strip() for n in params['wait_for_nodes'].split(',') if n.strip()]
         # Recorder gate: step n + 2 is sent only once the recorder has committed step n.
         self._committed = None if 'recorder' in self._wait_for else float('inf')
@@ -120,16 +123,16 @@ class IntegratorNode(Node):
         params_pub = self.create_publisher(String, topology.TEST_PARAMETERS, qos(topology.PARAMETERS_QOS))
         params_pub.publish(String(data=json.dumps(
             {**params, 'software_version': SOFTWARE_VERSION}, sort_keys=True)))
+        # Each specimen's reaction and pressure topics, fully qualified (as the reports name them).
+        self._answer_topics = [tuple(self.resolve_topic_name(topic(s, t))
+                                     for t in (topology.REACTION, topology.PRESSURE))
+                               for s in self._specimens]
         self._reaction_subs = [self.create_subscription(
             ReactionMeasurement, topic(s, topology.REACTION), self._reaction_callback(j),
             step_qos) for j, s in enumerate(self._specimens)]
         self._pressure_subs = [self.create_subscription(
             PressureMeasurement, topic(s, topology.PRESSURE), self._pressure_callback(j),
             step_qos) for j, s in enumerate(self._specimens)]
-        # Each specimen's reaction and pressure topics, fully qualified (as the reports name them).
-        self._answer_topics = [tuple(self.resolve_topic_name(topic(s, t))
-                                     for t in (topology.REACTION, topology.PRESSURE))
-                               for s in self._specimens]
         # What the endpoints of each node of the test have matched (topology.MATCHED), by node
         # as wait_for_nodes names it. This node publishes its own report too (for a monitor)
         # and reads it directly for its start.
@@ -146,6 +149,8 @@ class IntegratorNode(Node):
                                  qos(topology.PARAMETERS_QOS))
         self.create_subscription(Int64, topology.RECORDER_FINAL, self._on_recorder_final,
                                  qos(topology.LATCHED_QOS))
+        self.create_subscription(String, topology.RECORDER_RECEIPTS, self._on_receipts,
+                                 qos(topology.PARAMETERS_QOS))
         self.create_service(Trigger, 'start_test', self._srv_start)
         self.create_service(Trigger, 'pause_test', self._srv_pause)
         self.create_service(Trigger, 'resume_test', self._srv_resume)
@@ -158,32 +163,43 @@ class IntegratorNode(Node):
 
     # ----- message handlers ------------------------------------------------------------------
     def _reaction_callback(self, j: int):
-        def on_reaction(msg: ReactionMeasurement) -> None:
-            if self._recorder_behind():
-                self.loop.ignored += 1
+        topic = self._answer_topics[j][0]
+
+        def on_reaction(msg: ReactionMeasurement, recorded: bool = False) -> None:
+            if self._watchdog_hold and not recorded and self._unrecorded(
+                    topic, msg, lambda: on_reaction(msg, True)):
                 return
             self._after(self.loop.on_reaction(msg.step, msg.stroke, msg.force, j))
         return on_reaction
 
     def _pressure_callback(self, j: int):
-        def on_pressure(msg: PressureMeasurement) -> None:
-            if self._recorder_behind():
-                self.loop.ignored += 1
+        topic = self._answer_topics[j][1]
+
+        def on_pressure(msg: PressureMeasurement, recorded: bool = False) -> None:
+            if self._watchdog_hold and not recorded and self._unrecorded(
+                    topic, msg, lambda: on_pressure(msg, True)):
                 return
             self._after(self.loop.on_pressure(msg.step, msg.pressure_gauge, msg.settled, j))
         return on_pressure
 
-    def _recorder_behind(self) -> bool:
-        """While a watchdog hold lasts (a rig-side node was lost, maybe restarted): True until
-        the recorder has matched at least the publishers we have, so that the answer we accept
-        is also in the bag. Measurements meanwhile are ignored; the command is re-sent later."""
-        if not self._watchdog_hold or 'recorder' not in self._wait_for:
+    def _unrecorded(self, topic: str, msg, deliver) -> bool:
+        """In a watchdog hold (a rig-side node was lost, maybe restarted): True if the
+        recorder has not reported the answer `msg` (by its header stamp) yet; it is then kept
+        and `deliver`ed once it has (airspring_core.receipts). Without a recorder, False."""
+        if 'recorder' not in self._wait_for:
             return False
-        rec = self._recorder_matches()
-        return any(rec.get(rt, 0) < r.get_publisher_count()
-                   or rec.get(pt, 0) < p.get_publisher_count()
-                   for (rt, pt), r, p in zip(self._answer_topics, self._reaction_subs,
-                                             self._pressure_subs))
+        stamp = stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
+        return not self._receipts.check(topic, stamp, deliver)
+
+    def _on_receipts(self, msg: String) -> None:
+        try:
+            got = receipts.decode(msg.data)
+        except ValueError as exc:
+            self.get_logger().warn(f'recorder receipts ignored ({exc}): {msg.data[:200]!r}')
+            return
+        for deliver in self._receipts.update(got):
+            if self._watchdog_hold:
+                deliver()
 
     def _recorder_matches(self) -> dict:
         """The recorder's subscriptions (fully qualified topic) -> writers matched, as it
@@ -222,6 +238,7 @@ class IntegratorNode(Node):
         """Publish what the loop decided after a message or an operator action."""
         if command is not None:
             self._watchdog_hold = False
+            self._receipts.clear()
             self._publish_status(self._send_gated(command))
         elif self.loop.last is not None and self.loop.command is not None and \
                 self.loop.last.step == self.loop.command.step:
@@ -451,7 +468,7 @@ class IntegratorNode(Node):
             self.loop.trip = loop.LimitTrip(self.loop.command.step, 'abort_timeout', total,
                                             self.params['abort_timeout'], False, self.loop.reason)
             self._after(None)
-        elif waited > self.params['step_timeout'] and not self._recorder_behind():
+        elif waited > self.params['step_timeout']:
             if state == loop.RUNNING:
                 self._watchdog_hold = True
                 self.loop.hold(f'watchdog: no measurement for step {self.loop.command.step} in '

@@ -14,6 +14,10 @@ one bag holds every specimen.
 A write or commit that fails (disk full, read-only, removed) stops the test: the recorder
 publishes an abort request naming the cause (topology.ABORT_REQUEST, and the same ABORTED status
 on the status topic), stops committing, and exits with code 1.
+While the test holds (a HOLDING status), the recorder publishes on `recorder/receipts` the header
+stamp of the last message it recorded on each answer topic (reaction, pressure: airspring_core.
+receipts), at the hold's first status and after each answer: in a watchdog hold the integrator
+accepts an answer only once the recorder has that very message.
 With `auth_file` set the recorder verifies each command's and set-point's test id and tag
 (airspring_core.auth) and records one that fails under `<topic>_rejected` instead: the bag holds
 everything, and nothing that reads a command topic (report, replay, resume) ever uses it.
@@ -23,7 +27,7 @@ import importlib
 import json
 import sqlite3
 
-from airspring_core import auth
+from airspring_core import auth, receipts
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -33,7 +37,7 @@ from std_msgs.msg import Int64, String
 from airspring_integrator import cdr
 from airspring_integrator.bag import (KEY_SOFTWARE_VERSION, KEY_TEST_PARAMETERS, STORAGES,
                                       BagWriter, copy_committed)
-from airspring_integrator.status_bytes import state_and_step, status_stamp_ns
+from airspring_integrator.status_bytes import header_stamp_ns, state_and_step, status_stamp_ns
 from airspring_core import topology
 from airspring_core.topology import (DISPLACEMENT_COMMAND, EXIT_ABORTED, PRESSURE_SETPOINT,
                                      RECORDER_COMMITTED, RECORDER_FINAL, STATUS, TEST_PARAMETERS)
@@ -142,13 +146,19 @@ class Recorder(Node):
         self._final_pub = self.create_publisher(Int64, RECORDER_FINAL, LATCHED_QOS)
         self._status_pub = self.create_publisher(TestStatus, STATUS, STATUS_QOS)
         self._abort_pub = self.create_publisher(TestStatus, topology.ABORT_REQUEST, LATCHED_QOS)
+        self._receipts_pub = self.create_publisher(String, topology.RECORDER_RECEIPTS,
+                                                   PARAMETERS_QOS)
+        self.receipts = {}  # answer topic -> source stamp [ns] of the last sample from DDS
+        self._holding = False  # the last status recorded is HOLDING
         self._subscriptions_by_topic = {}
         self._echoes = {}  # topic -> {echo_key: count} of own publications DDS brings back
         for name, type_name, qos in self._topics:
             topic = self.resolve_topic_name(name)
+            record = self._callback(topic, type_name, qos, name)
+            if _base_name(name, self._specimens) in topology.RIG_SIDE_PUBLISHES:
+                record = self._receipted(topic, record, message_class(type_name))
             self._subscriptions_by_topic[topic] = self.create_subscription(
-                message_class(type_name), name,
-                self._callback(topic, type_name, qos, name), qos, raw=True)
+                message_class(type_name), name, record, qos, raw=True)
         self.get_logger().info(f'recording {len(self._topics)} topics to {path} ({storage})')
         # What each subscription has matched, for the integrator's start (topology.MATCHED).
         self._match_report = MatchReport(self, topology.MATCH_REPORT,
@@ -196,11 +206,26 @@ class Recorder(Node):
                 return
             if is_status:
                 state, step = state_and_step(data)
+                holding = state == TestStatus.STATE_HOLDING
+                if holding and not self._holding:
+                    self._receipts_pub.publish(String(data=receipts.encode(self.receipts)))
+                self._holding = holding
                 if state != TestStatus.STATE_IDLE:
                     self._committed_pub.publish(Int64(data=int(step)))
                 if state in (TestStatus.STATE_DONE, TestStatus.STATE_ABORTED):
                     self.final_recorded = True
                     self._final_pub.publish(Int64(data=status_stamp_ns(data)))
+        return callback
+
+    def _receipted(self, topic: str, record, cls):
+        """The callback of answer topic `topic` (of message class `cls`): records the
+        message (`record`), keeps its header stamp, and while the test holds publishes the
+        receipts."""
+        def callback(data: bytes, msg=None) -> None:
+            record(data, msg)
+            self.receipts[topic] = header_stamp_ns(data, cls)
+            if self._holding and self.failed is None:
+                self._receipts_pub.publish(String(data=receipts.encode(self.receipts)))
         return callback
 
     def local_callback(self, sub):

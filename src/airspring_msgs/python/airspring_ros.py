@@ -19,6 +19,7 @@ import importlib
 import json
 import sys
 import time
+import traceback
 from collections import deque
 from typing import Callable, Dict, Iterable, List, Optional, Sequence
 
@@ -33,6 +34,7 @@ from std_msgs.msg import String
 # Process exit codes (the same numbers as airspring_core.topology.EXIT_*).
 EXIT_OK = 0
 EXIT_BAD_PARAMETER = 2
+EXIT_CRASHED = 70  # an unexpected exception (its traceback on stderr); 1 is a test that aborted
 
 # How long `spin` goes on for a recorder in the process once another node has finished [s].
 FLUSH_TIMEOUT = 2.0
@@ -170,9 +172,11 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args=None,
         pass
     except RuntimeError:  # rclpy's RCLError is one
         if rclpy.ok():
-            raise
-        # A SIGINT shut the context down while the nodes were being built (rcl refuses the
-        # endpoints that come after): the process ends as on any SIGINT, without a traceback.
+            code = _crashed()
+        # (else a SIGINT shut the context down while the nodes were being built: rcl refuses
+        # the endpoints that come after; the process ends as on any SIGINT, without a traceback)
+    except Exception:
+        code = _crashed()
     finally:
         for node in nodes:
             if code == EXIT_OK:
@@ -180,6 +184,13 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args=None,
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def _crashed() -> int:
+    """The traceback of the exception being handled, on stderr, and its exit code: not 1,
+    which a node's test abort exits with, so that `airspring run` names the error."""
+    traceback.print_exc()
+    return EXIT_CRASHED
 
 
 def now_ns(clock) -> int:
