@@ -50,6 +50,11 @@ def test_a_reaction_the_recorder_missed_is_the_force_the_integrators_status_comm
     assert series.step.tolist() == [0, 1, 2, 3, 4]
     assert series.force.tolist() == [0.0, 100.0, 200.25, 300.25, 400.0]
     assert [math.isnan(s) for s in series.stroke] == [False, False, True, True, False]
+    # ... and the record is incomplete: its report names the steps
+    from airspring_integrator.bag import read_bag
+    from airspring_integrator.bag.specimens import missing_steps, step_ranges
+    assert missing_steps(read_bag(tmp_path / 'bag')) == {'': [2, 3]}
+    assert step_ranges([2, 3]) == '2-3' and step_ranges([0, 4, 5, 9]) == '0, 4-5, 9'
 
 
 def test_live_view_sends_non_finite_floats_as_null():

@@ -236,3 +236,49 @@ def test_the_report_figure_shows_what_a_suspension_engineer_reads(full_car, tmp_
     assert f[-1] <= report.PSD_MAX_FREQUENCY
     body = run.a[:, exp.vehicle.body]
     assert 0.5 * np.var(body) < np.trapezoid(p, f) <= np.var(body)
+
+
+def test_a_bag_that_lacks_a_corners_steps_is_incomplete_and_the_report_names_them(full_car,
+                                                                                  tmp_path):
+    # A test's record holds every committed step of every corner. The four-corner bag, copied
+    # without rl's reactions of steps 57-66 (what a restarted rig's writer that had not yet
+    # matched the recorder left in a bag), is an incomplete record: `airspring report` names
+    # the steps and exits 1, where the whole bag is complete and exits 0.
+    import airspring_ros
+    from airspring_msgs.msg import ReactionMeasurement
+    from rclpy.serialization import deserialize_message
+
+    from airspring_core import topology
+    from airspring_integrator.bag import BagWriter, read_raw
+    from airspring_integrator.bag.specimens import missing_steps
+
+    cwd, _, _ = full_car
+    whole = read_bag(cwd / 'bag')
+    assert missing_steps(whole, CORNERS) == {}
+    with BagWriter(tmp_path / 'holed') as writer:
+        for key, value in whole.custom_data.items():
+            writer.set_custom_data(key, value)
+        dropped = []
+        for name, type_name, stamp, data in read_raw(cwd / 'bag'):
+            if name == '/rl/reaction':
+                step = deserialize_message(data, ReactionMeasurement).step
+                if 57 <= step <= 66:
+                    dropped.append(step)
+                    continue
+            corner, _, rest = name.strip('/').partition('/')
+            base = rest if corner in CORNERS else name.strip('/')
+            writer.write(name, type_name, airspring_ros.qos(topology.TOPIC_QOS[base]), stamp,
+                         data)
+    assert sorted(set(dropped)) == list(range(57, 67))
+    assert missing_steps(read_bag(tmp_path / 'holed'), CORNERS) == {'rl': list(range(57, 67))}
+    ok = airspring('report', str(cwd / 'bag'), '--json', cwd=tmp_path)
+    assert ok.returncode == 0 and json.loads(ok.stdout)['complete'] is True
+    assert 'missing_steps' not in json.loads(ok.stdout)
+    out = airspring('report', str(tmp_path / 'holed'), '--json', cwd=tmp_path)
+    assert out.returncode == 1, out.stderr
+    summary = json.loads(out.stdout)
+    assert summary['complete'] is False and summary['missing_steps'] == {'rl': '57-66'}
+    # the figures are those of the steps before the first one missing (0-56: 56 steps)
+    assert summary['final_state'] == 'DONE' and summary['steps'] == 56
+    assert out.stderr.strip() == ('airspring: warning: the record is incomplete (committed '
+                                  'steps without a command or reaction in the bag: rl 57-66)')

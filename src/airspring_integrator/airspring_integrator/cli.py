@@ -285,9 +285,18 @@ def cmd_run(args) -> int:
                   file=sys.stderr)
         elif not summ['record_complete']:
             print('airspring: warning: the record is incomplete'
-                  + (f' ({summ["report_error"]})' if summ.get('report_error') else ''),
-                  file=sys.stderr)
+                  + (f' ({summ["report_error"]})' if summ.get('report_error') else '')
+                  + _missing_text(summ), file=sys.stderr)
     return code
+
+
+def _missing_text(summ: dict) -> str:
+    """' (committed steps without a command or reaction in the bag: fl 57-66)', or ''."""
+    missing = summ.get('missing_steps') or {}
+    if not missing:
+        return ''
+    return (' (committed steps without a command or reaction in the bag: '
+            + '; '.join(f'{s} {steps}' if s else steps for s, steps in missing.items()) + ')')
 
 
 # The figures `airspring batch` shows per test on the terminal (batch.csv has them all): the
@@ -350,6 +359,9 @@ def cmd_report(args) -> int:
         print(to_json(summ))
     else:
         _print_summary(f'bag {args.bag}: case {summ["case"]}, {summ["steps"]} steps', summ)
+    if summ.get('missing_steps'):
+        print('airspring: warning: the record is incomplete' + _missing_text(summ),
+              file=sys.stderr)
     # As for `run`: 1 when the recorded test did not finish or its record is incomplete.
     return 0 if summ['final_state'] == 'DONE' and summ['complete'] else EXIT_FAILED
 

@@ -99,6 +99,7 @@ def report_bag(path, plot: str = None) -> dict:
                      'pressure': record.pressure}
     out['bag'] = str(path)
     out['complete'] = bool(record.complete)
+    _mark_missing(out, _missing(bag, ('',)))
     states = [s for s in record.state if s != bagmod.STATE_NONE]
     out['final_state'] = TestState(states[-1]).name if states else 'UNKNOWN'
     if states and not TestState(states[-1]).final:
@@ -110,6 +111,23 @@ def report_bag(path, plot: str = None) -> dict:
     if plot:
         report_figure(record, series, out, plot)
     return out
+
+
+def _missing(bag, specimens) -> dict:
+    """{specimen: [step, ...]} of the committed steps whose command or reaction of the
+    specimen the bag lacks (bag.specimens.missing_steps)."""
+    from airspring_integrator.bag.specimens import missing_steps
+    return missing_steps(bag, specimens)
+
+
+def _mark_missing(out: dict, missing: dict) -> None:
+    """A record that lacks a committed step's command or reaction of a specimen (`missing`,
+    from :func:`_missing`) is incomplete: `complete` False, and `missing_steps` {specimen:
+    'steps as ranges'} (the SDOF's one specimen named '')."""
+    from airspring_integrator.bag.specimens import step_ranges
+    if missing:
+        out['complete'] = False
+        out['missing_steps'] = {s: step_ranges(steps) for s, steps in missing.items()}
 
 
 def _final_state(states) -> str:
@@ -131,6 +149,12 @@ def report_structure(path, plot: str = None) -> dict:
 
     bag = bagmod.as_record(path)
     record = specimen_series(bag)
+    final_state = _final_state(record.state)
+    missing = _missing(bag, record.specimens)
+    if missing:
+        # The scheme is replayed through the recorded forces: only up to the first step missing
+        first = min(int(steps[0]) for steps in missing.values())
+        record = record.head(int(np.searchsorted(record.step, first)))
     params = _reportable(record)
     exp = StructureExperiment(params)
     run = recorded_run(params, record.stroke_command, record.stroke, record.force)
@@ -139,7 +163,8 @@ def report_structure(path, plot: str = None) -> dict:
     out['specimens'] = list(record.specimens)
     out['bag'] = bag.path
     out['complete'] = bool(record.complete)
-    out['final_state'] = _final_state(record.state)
+    _mark_missing(out, missing)
+    out['final_state'] = final_state
     out['test_finished'] = out['final_state'] == 'DONE'
     out.update(_rates(bag))
     if plot:

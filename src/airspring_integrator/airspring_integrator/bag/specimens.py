@@ -17,6 +17,7 @@ import numpy as np
 
 from airspring_core import topology
 from airspring_core.loop import specimen_names
+from airspring_core.states import TestState
 from airspring_integrator.bag.reader import as_record
 from airspring_integrator.bag.series import STATE_NONE, bag_series, quality_columns
 
@@ -57,6 +58,12 @@ class SpecimenSeries:
     def __len__(self) -> int:
         return len(self.step)
 
+    def head(self, n: int) -> 'SpecimenSeries':
+        """The first `n` rows."""
+        return dataclasses.replace(self, **{
+            f.name: getattr(self, f.name)[:n] for f in dataclasses.fields(self)
+            if isinstance(getattr(self, f.name), np.ndarray)})
+
 
 def _by_step(messages) -> dict:
     """step -> the first finite message of that step (the one the integrator used)."""
@@ -67,6 +74,38 @@ def _by_step(messages) -> dict:
         if all(math.isfinite(v) for v in values):
             out.setdefault(int(msg.step), msg)
     return out
+
+
+def missing_steps(record, specimens: Sequence[str] = ('',)) -> dict:
+    """The steps the integrator committed whose command or reaction of a specimen the bag
+    lacks: {specimen: [step, ...]}, only for the specimens that lack any; empty for a record
+    that holds every committed step of every specimen. A step is committed when a RUNNING,
+    PAUSED or DONE status of it is in the bag (the integrator publishes one once every answer
+    of the step is in). `record` a BagRecord (:func:`as_record`); `specimens` as the test
+    names them (('',): the SDOF's un-namespaced topics)."""
+    done = (TestState.RUNNING, TestState.PAUSED, TestState.DONE)
+    committed = {int(m.step) for _, m in record.topics.get('/' + topology.STATUS, [])
+                 if m.state in done}
+    out = {}
+    for s in specimens:
+        held = [{int(m.step) for _, m in
+                 record.topics.get('/' + topology.specimen_topic(s, n), [])}
+                for n in (topology.DISPLACEMENT_COMMAND, topology.REACTION)]
+        lacking = sorted(committed - set.intersection(*held))
+        if lacking:
+            out[s] = lacking
+    return out
+
+
+def step_ranges(steps: Sequence[int]) -> str:
+    """'3, 57-66' for [3, 57, 58, ..., 66]: sorted steps as ranges, for a message."""
+    parts = []
+    for n in steps:
+        if parts and parts[-1][1] == n - 1:
+            parts[-1][1] = n
+        else:
+            parts.append([n, n])
+    return ', '.join(f'{a}' if a == b else f'{a}-{b}' for a, b in parts)
 
 
 def specimen_series(path, specimens: Optional[Sequence[str]] = None) -> SpecimenSeries:
