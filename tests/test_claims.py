@@ -55,6 +55,15 @@ def test_a_reaction_the_recorder_missed_is_the_force_the_integrators_status_comm
     from airspring_integrator.bag.specimens import missing_steps, step_ranges
     assert missing_steps(read_bag(tmp_path / 'bag')) == {'': [2, 3]}
     assert step_ranges([2, 3]) == '2-3' and step_ranges([0, 4, 5, 9]) == '0, 4-5, 9'
+    # The start's status (RUNNING, sent with the first command) carries step 0 before step 0 is
+    # answered: a test aborted then lacks no committed step.
+    with BagWriter(tmp_path / 'aborted') as writer:
+        put('test_parameters', String(data='{"dt": 0.001}'))
+        put('status', Status(state=Status.STATE_IDLE, step=0))
+        put('displacement_command', DisplacementCommand(step=0, time=0.0, stroke=0.0))
+        put('status', Status(state=Status.STATE_RUNNING, step=0))
+        put('status', Status(state=Status.STATE_ABORTED, step=0, reason='max_stroke exceeded'))
+    assert missing_steps(read_bag(tmp_path / 'aborted')) == {}
 
 
 def test_live_view_sends_non_finite_floats_as_null():

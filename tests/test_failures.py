@@ -11,6 +11,7 @@ import re
 import shutil
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
@@ -283,6 +284,39 @@ def test_a_node_that_crashes_on_a_bug_is_named_with_its_error(tmp_path, node):
     assert 'Traceback' not in out.stderr  # (the traceback is in the node's log)
     log = (pathlib.Path(tmp_path) / summary['run_dir'] / 'logs' / f'{node}.log').read_text()
     assert 'Traceback (most recent call last)' in log and f'File "{inject}' in log
+    assert log.rstrip().endswith(f'error: AttributeError: injected fault: no attribute '
+                                 f'_answer_topics')
+
+
+def test_a_node_process_that_crashes_exits_70_and_one_that_refuses_a_parameter_exits_2(
+        tmp_path):
+    # airspring_ros.run_node: 70 for an uncaught exception (a ValueError too, once the node is
+    # built and spinning), with its traceback and then one line naming it; 2 and one line for
+    # a ValueError while the node is built (a bad parameter).
+    template = (
+        'import sys\n'
+        'import airspring_ros\n'
+        'from rclpy.node import Node\n'
+        'class Broken(Node):\n'
+        '    def __init__(self):\n'
+        '        super().__init__("broken")\n'
+        '        if sys.argv[1] == "build":\n'
+        '            raise ValueError("parameter x must be > 0, not -1 [m]")\n'
+        '        self.create_timer(0.01, self.tick)\n'
+        '    def tick(self):\n'
+        '        raise EXC("a bug")\n'
+        'raise SystemExit(airspring_ros.run_node(Broken))\n')
+    codes = {}
+    for when, exc in (('build', 'ValueError'), ('spin', 'ValueError'), ('spin', 'KeyError')):
+        script = tmp_path / f'{when}-{exc}.py'
+        script.write_text(template.replace('EXC', exc))
+        out = subprocess.run([sys.executable, str(script), when], capture_output=True,
+                             text=True, timeout=60)
+        codes[when, exc] = out.returncode, out.stderr.strip().splitlines()[-1]
+        assert ('Traceback (most recent call last)' in out.stderr) == (when == 'spin')
+    assert codes == {('build', 'ValueError'): (2, 'error: parameter x must be > 0, not -1 [m]'),
+                     ('spin', 'ValueError'): (70, 'error: ValueError: a bug'),
+                     ('spin', 'KeyError'): (70, "error: KeyError: 'a bug'")}
 
 
 def test_report_of_an_aborted_bag_exits_1(aborted_bag, tmp_path):

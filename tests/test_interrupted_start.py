@@ -37,6 +37,8 @@ def test_a_shutdown_while_building_ends_the_process_cleanly():
 
 
 def test_another_runtime_error_while_building_is_not_hidden():
+    # (a node's crash: exit 70, not 1, which a test that aborted exits with)
     out = run('other')
-    assert out.returncode == 1
-    assert 'RuntimeError: a real failure' in out.stderr
+    assert out.returncode == 70
+    assert 'Traceback (most recent call last)' in out.stderr
+    assert out.stderr.rstrip().endswith('error: RuntimeError: a real failure')

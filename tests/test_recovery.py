@@ -82,18 +82,18 @@ def test_killed_rig_holds_then_resumes_after_restart(tmp_path, reference):
 
 def test_a_restarted_rigs_answer_is_accepted_only_once_the_recorder_has_it(tmp_path, reference):
     # A restarted node's new writer matches each reader on its own, and may reach the integrator
-    # before the recorder (airspring_core.receipts). In a watchdog hold the integrator therefore
-    # takes an answer only once the recorder reports that it recorded that very message. Here the
-    # recorder is stopped (SIGSTOP) as soon as it has matched the restarted rig, before the
-    # integrator's next re-send: the rig's answer to it reaches the probe, yet the test stays
-    # held at its step; continued (SIGCONT), the recorder gets the answer, the test goes on,
-    # and the bag holds every step once. (With the recorder's match counts as the only check,
-    # the answer was taken at once and the step went on.)
+    # before the recorder (airspring_core.receipts). After a watchdog hold the integrator
+    # therefore takes an answer only once the recorder reports that it recorded that very
+    # message. Here, in the hold, the integrator is stopped (SIGSTOP: no re-send) while the rig
+    # restarts; once the recorder has matched the restarted rig it is stopped too, and the
+    # integrator continued. The rig's answer to the re-sent command reaches the probe, yet the
+    # test stays held at its step; the recorder continued (SIGCONT) gets it, the test goes
+    # on, and the bag holds every step once. (With the recorder's match counts as the check,
+    # as before, the answer was taken at once and the test went on: steps 51 and 52.)
     import airspring_ros
     from airspring_msgs.msg import ReactionMeasurement
     from std_msgs.msg import String
-    # step_timeout 4 s: the restarted rig matches well within one re-send period
-    with graph(tmp_path, CASE, {'delay': 0.01, 'step_timeout': 4.0,
+    with graph(tmp_path, CASE, {'delay': 0.01, 'step_timeout': 2.0,
                                 'abort_timeout': 90.0}) as procs:
         with status_probe() as (node, executor, status):
             reactions, reports = [], {}
@@ -113,22 +113,25 @@ def test_a_restarted_rigs_answer_is_accepted_only_once_the_recorder_has_it(tmp_p
             procs['rig'].kill()
             assert spin_until(executor, lambda: status[-1].state == TestStatus.STATE_HOLDING,
                               30.0)
-            held = status[-1].step
-            seen = len(reactions)
-            log = open(tmp_path / 'rig-restarted.log', 'w')
-            procs['rig'] = NodeProcess('airspring_rig_sim', 'rig', ros_args=[
-                '--params-file', str(tmp_path / 'case.yaml')], log=log)
-            # the killed rig's writer stays matched until its lease ends (20 s): 2 = it and
-            # the restarted one
-            assert spin_until(executor, lambda: recorder_matched(2), 30.0)
-            procs['recorder'].send(signal.SIGSTOP)
+            held = status[-1].step  # (a HOLDING status carries the last step committed)
+            procs['integrator'].send(signal.SIGSTOP)
+            try:
+                seen = len(reactions)
+                log = open(tmp_path / 'rig-restarted.log', 'w')
+                procs['rig'] = NodeProcess('airspring_rig_sim', 'rig', ros_args=[
+                    '--params-file', str(tmp_path / 'case.yaml')], log=log)
+                # the killed rig's writer stays matched until its lease ends (20 s): 2 = it and
+                # the restarted one
+                assert spin_until(executor, lambda: recorder_matched(2), 30.0)
+                procs['recorder'].send(signal.SIGSTOP)
+            finally:
+                procs['integrator'].send(signal.SIGCONT)
             try:
                 stopped = len(status)
-                assert status[-1].state == TestStatus.STATE_HOLDING and status[-1].step == held
-                # (a HOLDING status carries the last step committed: held + 1 is awaited)
                 assert spin_until(executor, lambda: any(r.step == held + 1
                                                         for r in reactions[seen:]), 30.0)
                 spin_until(executor, lambda: False, 2.0)  # the integrator had it 2 s ago
+                assert status[-1].state == TestStatus.STATE_HOLDING
                 assert [(m.state, m.step) for m in status[stopped:]] == \
                     [(TestStatus.STATE_HOLDING, held)] * (len(status) - stopped)
             finally:
@@ -138,7 +141,7 @@ def test_a_restarted_rigs_answer_is_accepted_only_once_the_recorder_has_it(tmp_p
         assert procs['integrator'].wait(timeout=30) == 0
     assert_same_trajectory(bag_series(tmp_path / 'bag'), reference)
     answered = [m.step for _, m in read_bag(tmp_path / 'bag').topic(topology.REACTION)]
-    assert sorted(set(answered)) == list(range(201)) and held in answered
+    assert sorted(set(answered)) == list(range(201)) and held + 1 in answered
 
 
 @pytest.mark.parametrize('compose', [False, True], ids=['separate', 'composed'])

@@ -238,37 +238,45 @@ def test_the_report_figure_shows_what_a_suspension_engineer_reads(full_car, tmp_
     assert 0.5 * np.var(body) < np.trapezoid(p, f) <= np.var(body)
 
 
+def copy_bag(source, target, keep):
+    """Copy bag `source` to `target` with only the messages for which `keep(topic, msg)`."""
+    import airspring_ros
+    from rclpy.serialization import deserialize_message
+
+    from airspring_core import topology
+    from airspring_integrator.bag import BagWriter, read_raw
+    from airspring_integrator.recorder_node import message_class
+
+    with BagWriter(target) as writer:
+        for key, value in read_bag(source).custom_data.items():
+            writer.set_custom_data(key, value)
+        for name, type_name, stamp, data in read_raw(source):
+            if not keep(name, deserialize_message(data, message_class(type_name))):
+                continue
+            corner, _, rest = name.strip('/').partition('/')
+            base = rest if corner in CORNERS else name.strip('/')
+            writer.write(name, type_name, airspring_ros.qos(topology.TOPIC_QOS[base]), stamp,
+                         data)
+
+
 def test_a_bag_that_lacks_a_corners_steps_is_incomplete_and_the_report_names_them(full_car,
                                                                                   tmp_path):
     # A test's record holds every committed step of every corner. The four-corner bag, copied
     # without rl's reactions of steps 57-66 (what a restarted rig's writer that had not yet
     # matched the recorder left in a bag), is an incomplete record: `airspring report` names
     # the steps and exits 1, where the whole bag is complete and exits 0.
-    import airspring_ros
-    from airspring_msgs.msg import ReactionMeasurement
-    from rclpy.serialization import deserialize_message
-
-    from airspring_core import topology
-    from airspring_integrator.bag import BagWriter, read_raw
     from airspring_integrator.bag.specimens import missing_steps
 
     cwd, _, _ = full_car
-    whole = read_bag(cwd / 'bag')
-    assert missing_steps(whole, CORNERS) == {}
-    with BagWriter(tmp_path / 'holed') as writer:
-        for key, value in whole.custom_data.items():
-            writer.set_custom_data(key, value)
-        dropped = []
-        for name, type_name, stamp, data in read_raw(cwd / 'bag'):
-            if name == '/rl/reaction':
-                step = deserialize_message(data, ReactionMeasurement).step
-                if 57 <= step <= 66:
-                    dropped.append(step)
-                    continue
-            corner, _, rest = name.strip('/').partition('/')
-            base = rest if corner in CORNERS else name.strip('/')
-            writer.write(name, type_name, airspring_ros.qos(topology.TOPIC_QOS[base]), stamp,
-                         data)
+    assert missing_steps(read_bag(cwd / 'bag'), CORNERS) == {}
+    dropped = []
+
+    def keep(name, msg):
+        if name == '/rl/reaction' and 57 <= msg.step <= 66:
+            dropped.append(msg.step)
+            return False
+        return True
+    copy_bag(cwd / 'bag', tmp_path / 'holed', keep)
     assert sorted(set(dropped)) == list(range(57, 67))
     assert missing_steps(read_bag(tmp_path / 'holed'), CORNERS) == {'rl': list(range(57, 67))}
     ok = airspring('report', str(cwd / 'bag'), '--json', cwd=tmp_path)
@@ -282,3 +290,21 @@ def test_a_bag_that_lacks_a_corners_steps_is_incomplete_and_the_report_names_the
     assert summary['final_state'] == 'DONE' and summary['steps'] == 56
     assert out.stderr.strip() == ('airspring: warning: the record is incomplete (committed '
                                   'steps without a command or reaction in the bag: rl 57-66)')
+
+
+def test_resume_of_a_bag_that_lacks_a_corners_step_goes_on_after_the_last_step_before_it(
+        full_car, tmp_path):
+    # A killed four-corner test whose bag lacks rl's reaction of step 57: `--resume` takes
+    # the steps up to 56 (the replayed scheme needs every corner's force of each step).
+    from airspring_integrator.run import resume_parameters
+    cwd, _, _ = full_car
+
+    def killed_at_120(name, msg):  # (a DONE status is state 5)
+        return getattr(msg, 'step', 0) <= 120 and getattr(msg, 'state', None) != 5
+
+    copy_bag(cwd / 'bag', tmp_path / 'killed', lambda name, msg: killed_at_120(name, msg)
+             and not (name == '/rl/reaction' and msg.step == 57))
+    _, last = resume_parameters(tmp_path / 'killed')
+    assert last == 56
+    copy_bag(cwd / 'bag', tmp_path / 'whole', killed_at_120)
+    assert resume_parameters(tmp_path / 'whole')[1] == 120

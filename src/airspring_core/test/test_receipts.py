@@ -1,60 +1,102 @@
-"""The integrator's answers in a watchdog hold wait for the recorder's receipt of that very
-message (airspring_core.receipts)."""
+"""After a watchdog hold the integrator's answers wait for the recorder's receipt of that very
+message, a specimen's all together (airspring_core.receipts)."""
 
 import pytest
 
 from airspring_core import receipts
 
+RL = ('/rl/reaction', '/rl/pressure')
 
-def test_an_answer_the_recorder_has_is_accepted_at_once():
+
+def delivered_now(due):
+    return [deliver() for deliver in due]
+
+
+def test_a_topic_is_gated_only_while_its_specimen_is_held():
     gate = receipts.ReceiptGate()
-    assert gate.update({'/rl/reaction': 17}) == []
-    delivered = []
-    assert gate.check('/rl/reaction', 17, lambda: delivered.append('late')) is True
-    assert delivered == [] and gate.held == {} and gate.deferred == 0
+    assert not gate.gates('/rl/reaction')
+    gate.hold(2, RL)
+    assert gate.gates('/rl/reaction') and gate.gates('/rl/pressure')
+    assert not gate.gates('/fl/reaction')
+    assert gate.pending == {2: set(RL)}
 
 
-def test_an_answer_is_kept_until_a_receipt_names_its_stamp_and_then_delivered_once():
+def test_a_specimens_answers_are_delivered_once_each_topic_has_one_the_recorder_has():
     gate = receipts.ReceiptGate()
-    delivered = []
-    assert gate.check('/rl/reaction', 20, lambda: delivered.append('reaction 20')) is False
-    assert gate.check('/rl/pressure', 30, lambda: delivered.append('pressure 30')) is False
-    assert gate.held == {'/rl/reaction': 20, '/rl/pressure': 30} and gate.deferred == 2
-    # the recorder's receipts of other messages (an older one, another topic) deliver nothing
-    for got in ({'/rl/reaction': 19}, {'/fl/reaction': 20}, {}):
-        assert gate.update(got) == []
-    due = gate.update({'/rl/reaction': 20, '/rl/pressure': 29})
-    [deliver() for deliver in due]
-    assert delivered == ['reaction 20'] and gate.held == {'/rl/pressure': 30}
-    [deliver() for deliver in gate.update({'/rl/reaction': 20, '/rl/pressure': 30})]
-    assert delivered == ['reaction 20', 'pressure 30'] and gate.held == {}
-    assert gate.update({'/rl/reaction': 20, '/rl/pressure': 30}) == []  # once
+    gate.hold(2, RL)
+    got = []
+    # the pressure: recorded already (its receipt came first); the reaction: not yet
+    assert gate.update({'/rl/pressure': (51, 900)}) == []
+    assert gate.offer('/rl/pressure', (51, 900), lambda: got.append('pressure')) == []
+    assert gate.offer('/rl/reaction', (51, 800), lambda: got.append('reaction')) == []
+    assert gate.held == {'/rl/reaction': (51, 800)} and gate.pending == {2: {'/rl/reaction'}}
+    # receipts of other messages (an older one, another step, another topic) deliver nothing
+    for other in ({'/rl/reaction': (51, 799)}, {'/rl/reaction': (50, 800)},
+                  {'/fl/reaction': (51, 800)}):
+        assert gate.update({'/rl/pressure': (51, 900), **other}) == []
+    delivered_now(gate.update({'/rl/pressure': (51, 900), '/rl/reaction': (51, 800)}))
+    assert got == ['pressure', 'reaction']
+    assert gate.pending == {} and gate.held == {} and not gate.gates('/rl/reaction')
+    assert gate.update({'/rl/pressure': (51, 900), '/rl/reaction': (51, 800)}) == []  # once
+    assert gate.deferred == 1  # the reaction: the pressure was recorded when it came
+
+
+def test_the_first_answer_confirmed_waits_for_its_specimens_other_topic():
+    # A process that published the reaction of step 51 and died before the pressure: the
+    # pressure alone would complete the step, and its successor's reaction writer would never
+    # be checked. So the pressure waits until a reaction of the successor is recorded too.
+    gate = receipts.ReceiptGate()
+    gate.hold('rl', RL)
+    gate.update({'/rl/pressure': (51, 950), '/rl/reaction': (51, 700)})
+    got = []
+    assert gate.offer('/rl/pressure', (51, 950), lambda: got.append('p')) == []
+    assert got == [] and gate.pending == {'rl': {'/rl/reaction'}}
+    # the restarted process answers the re-sent command: not recorded yet, then recorded
+    assert gate.offer('/rl/reaction', (51, 1000), lambda: got.append('r')) == []
+    delivered_now(gate.update({'/rl/pressure': (51, 950), '/rl/reaction': (51, 1000)}))
+    assert got == ['p', 'r']
 
 
 def test_a_later_answer_on_the_topic_replaces_the_kept_one():
     # The rig answers the re-sent command again: the recorder may have missed the first answer
     # (its writer had not matched it yet) and got the second; only the second is delivered.
     gate = receipts.ReceiptGate()
-    delivered = []
-    gate.check('/reaction', 100, lambda: delivered.append(100))
-    gate.check('/reaction', 200, lambda: delivered.append(200))
-    assert gate.update({'/reaction': 100}) == []
-    [deliver() for deliver in gate.update({'/reaction': 200})]
-    assert delivered == [200] and gate.deferred == 2
+    gate.hold(0, ('/reaction',))
+    got = []
+    gate.offer('/reaction', (7, 100), lambda: got.append(100))
+    gate.offer('/reaction', (7, 200), lambda: got.append(200))
+    assert gate.update({'/reaction': (7, 100)}) == []
+    delivered_now(gate.update({'/reaction': (7, 200)}))
+    assert got == [200] and gate.deferred == 2
 
 
-def test_clear_drops_the_kept_answers():
+def test_an_answer_whose_receipt_is_in_is_delivered_at_once_and_nothing_stays_kept():
     gate = receipts.ReceiptGate()
-    gate.check('/reaction', 5, lambda: pytest.fail('delivered after the hold'))
+    gate.hold(0, ('/reaction',))
+    got = []
+    gate.offer('/reaction', (7, 100), lambda: got.append(100))    # kept: not recorded yet
+    gate.update({'/reaction': (7, 150)})                        # a later copy was recorded
+    delivered_now(gate.offer('/reaction', (7, 150), lambda: got.append(150)))
+    assert got == [150] and gate.held == {} and gate.pending == {}
+
+
+def test_clear_drops_every_gate_and_kept_answer():
+    gate = receipts.ReceiptGate()
+    gate.hold(0, ('/reaction',))
+    gate.offer('/reaction', (5, 5), lambda: pytest.fail('delivered after the clear'))
     gate.clear()
-    assert gate.update({'/reaction': 5}) == [] and gate.held == {}
+    assert gate.update({'/reaction': (5, 5)}) == [] and gate.held == {}
+    assert not gate.gates('/reaction')
 
 
 def test_receipts_round_trip_and_bad_ones_are_refused_with_the_reason():
-    sent = {'/fl/reaction': 1797528434789115468, '/fl/pressure': 0}
+    sent = {'/fl/reaction': (57, 1797528434789115468), '/fl/pressure': (0, 0)}
     assert receipts.decode(receipts.encode(sent)) == sent
     for text, words in (('{', 'not JSON'), ('[1, 2]', 'not {topic'),
-                        ('{"/reaction": -1}', 'not {topic'), ('{"/reaction": 1.5}', 'not {topic'),
-                        ('{"/reaction": true}', 'not {topic'), (None, 'not JSON')):
+                        ('{"/reaction": [1]}', 'not {topic'),
+                        ('{"/reaction": [1, -1]}', 'not {topic'),
+                        ('{"/reaction": [1, 1.5]}', 'not {topic'),
+                        ('{"/reaction": [true, 1]}', 'not {topic'),
+                        ('{"/reaction": 5}', 'not {topic'), (None, 'not JSON')):
         with pytest.raises(ValueError, match=words):
             receipts.decode(text)

@@ -166,8 +166,8 @@ class IntegratorNode(Node):
         topic = self._answer_topics[j][0]
 
         def on_reaction(msg: ReactionMeasurement, recorded: bool = False) -> None:
-            if self._watchdog_hold and not recorded and self._unrecorded(
-                    topic, msg, lambda: on_reaction(msg, True)):
+            if not recorded and self._receipts.gates(topic):
+                self._offer(topic, msg, lambda: on_reaction(msg, True))
                 return
             self._after(self.loop.on_reaction(msg.step, msg.stroke, msg.force, j))
         return on_reaction
@@ -176,20 +176,19 @@ class IntegratorNode(Node):
         topic = self._answer_topics[j][1]
 
         def on_pressure(msg: PressureMeasurement, recorded: bool = False) -> None:
-            if self._watchdog_hold and not recorded and self._unrecorded(
-                    topic, msg, lambda: on_pressure(msg, True)):
+            if not recorded and self._receipts.gates(topic):
+                self._offer(topic, msg, lambda: on_pressure(msg, True))
                 return
             self._after(self.loop.on_pressure(msg.step, msg.pressure_gauge, msg.settled, j))
         return on_pressure
 
-    def _unrecorded(self, topic: str, msg, deliver) -> bool:
-        """In a watchdog hold (a rig-side node was lost, maybe restarted): True if the
-        recorder has not reported the answer `msg` (by its header stamp) yet; it is then kept
-        and `deliver`ed once it has (airspring_core.receipts). Without a recorder, False."""
-        if 'recorder' not in self._wait_for:
-            return False
-        stamp = stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
-        return not self._receipts.check(topic, stamp, deliver)
+    def _offer(self, topic: str, msg, deliver) -> None:
+        """An answer on a topic gated since a watchdog hold (a rig-side node was lost, maybe
+        restarted): delivered once the recorder has reported it, by its step and header stamp,
+        and every gated topic of its specimen has such an answer (airspring_core.receipts)."""
+        key = (msg.step, stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec))
+        for due in self._receipts.offer(topic, key, deliver):
+            due()
 
     def _on_receipts(self, msg: String) -> None:
         try:
@@ -197,9 +196,8 @@ class IntegratorNode(Node):
         except ValueError as exc:
             self.get_logger().warn(f'recorder receipts ignored ({exc}): {msg.data[:200]!r}')
             return
-        for deliver in self._receipts.update(got):
-            if self._watchdog_hold:
-                deliver()
+        for due in self._receipts.update(got):
+            due()
 
     def _recorder_matches(self) -> dict:
         """The recorder's subscriptions (fully qualified topic) -> writers matched, as it
@@ -238,7 +236,6 @@ class IntegratorNode(Node):
         """Publish what the loop decided after a message or an operator action."""
         if command is not None:
             self._watchdog_hold = False
-            self._receipts.clear()
             self._publish_status(self._send_gated(command))
         elif self.loop.last is not None and self.loop.command is not None and \
                 self.loop.last.step == self.loop.command.step:
@@ -463,14 +460,21 @@ class IntegratorNode(Node):
         waited = now - self._sent_at
         total = now - self._held_since
         if total > self.params['abort_timeout']:
-            self.loop.abort(f'watchdog: no measurement for step {self.loop.command.step} in '
-                            f'{total:.1f} s (abort_timeout {self.params["abort_timeout"]} s)')
+            unrecorded = sorted(self._receipts.held)  # answered, never reported recorded
+            what = f'no measurement for step {self.loop.command.step}' if not unrecorded else \
+                (f'the recorder has not recorded an answer of step {self.loop.command.step} '
+                 f'on {", ".join(unrecorded)}')
+            self.loop.abort(f'watchdog: {what} in {total:.1f} s (abort_timeout '
+                            f'{self.params["abort_timeout"]} s)')
             self.loop.trip = loop.LimitTrip(self.loop.command.step, 'abort_timeout', total,
                                             self.params['abort_timeout'], False, self.loop.reason)
             self._after(None)
         elif waited > self.params['step_timeout']:
             if state == loop.RUNNING:
                 self._watchdog_hold = True
+                if 'recorder' in self._wait_for:  # a restarted node's answers: recorded first
+                    for j, _, _ in self.loop.missing():
+                        self._receipts.hold(j, self._answer_topics[j])
                 self.loop.hold(f'watchdog: no measurement for step {self.loop.command.step} in '
                                f'{waited:.1f} s; holding and re-sending')
                 self.get_logger().warn(self.loop.reason)

@@ -14,10 +14,10 @@ one bag holds every specimen.
 A write or commit that fails (disk full, read-only, removed) stops the test: the recorder
 publishes an abort request naming the cause (topology.ABORT_REQUEST, and the same ABORTED status
 on the status topic), stops committing, and exits with code 1.
-While the test holds (a HOLDING status), the recorder publishes on `recorder/receipts` the header
-stamp of the last message it recorded on each answer topic (reaction, pressure: airspring_core.
-receipts), at the hold's first status and after each answer: in a watchdog hold the integrator
-accepts an answer only once the recorder has that very message.
+While the test holds (a HOLDING status), the recorder publishes on `recorder/receipts` the step
+and header stamp of the last message it recorded on each answer topic (reaction, pressure:
+airspring_core.receipts), at the hold's first status and after each answer: after a watchdog hold
+the integrator accepts a specimen's answers only once the recorder has them.
 With `auth_file` set the recorder verifies each command's and set-point's test id and tag
 (airspring_core.auth) and records one that fails under `<topic>_rejected` instead: the bag holds
 everything, and nothing that reads a command topic (report, replay, resume) ever uses it.
@@ -37,7 +37,7 @@ from std_msgs.msg import Int64, String
 from airspring_integrator import cdr
 from airspring_integrator.bag import (KEY_SOFTWARE_VERSION, KEY_TEST_PARAMETERS, STORAGES,
                                       BagWriter, copy_committed)
-from airspring_integrator.status_bytes import header_stamp_ns, state_and_step, status_stamp_ns
+from airspring_integrator.status_bytes import state_and_step, stamp_ns, status_stamp_ns
 from airspring_core import topology
 from airspring_core.topology import (DISPLACEMENT_COMMAND, EXIT_ABORTED, PRESSURE_SETPOINT,
                                      RECORDER_COMMITTED, RECORDER_FINAL, STATUS, TEST_PARAMETERS)
@@ -148,7 +148,8 @@ class Recorder(Node):
         self._abort_pub = self.create_publisher(TestStatus, topology.ABORT_REQUEST, LATCHED_QOS)
         self._receipts_pub = self.create_publisher(String, topology.RECORDER_RECEIPTS,
                                                    PARAMETERS_QOS)
-        self.receipts = {}  # answer topic -> source stamp [ns] of the last sample from DDS
+        self._last_answers = {}  # answer topic -> CDR bytes of the last message recorded
+        self._answer_classes = {}  # answer topic -> its message class
         self._holding = False  # the last status recorded is HOLDING
         self._subscriptions_by_topic = {}
         self._echoes = {}  # topic -> {echo_key: count} of own publications DDS brings back
@@ -176,9 +177,10 @@ class Recorder(Node):
 
         echoes = self._echoes.setdefault(topic, {})
 
-        def callback(data: bytes, msg=None) -> None:
+        def callback(data: bytes, msg=None) -> bool:
             """`data` the message's CDR bytes; `msg` the message itself when it was published
-            in this process (a composed process), so it is not deserialized again."""
+            in this process (a composed process), so it is not deserialized again. True if it
+            was written now (not a copy recorded before, nor after a failed write)."""
             if msg is None and echoes:
                 key = echo_key(data)
                 if key in echoes:
@@ -187,9 +189,9 @@ class Recorder(Node):
                         echoes[key] -= 1
                     else:
                         del echoes[key]
-                    return
+                    return False
             if self.failed is not None:
-                return
+                return False
             where = topic
             if signed and self._signer.check(
                     type_name, msg if msg is not None else deserialize_message(data, cls)):
@@ -203,30 +205,42 @@ class Recorder(Node):
                     self.writer.commit()
             except WRITE_ERRORS as exc:
                 self._write_failed(exc)
-                return
+                return False
             if is_status:
                 state, step = state_and_step(data)
                 holding = state == TestStatus.STATE_HOLDING
                 if holding and not self._holding:
-                    self._receipts_pub.publish(String(data=receipts.encode(self.receipts)))
+                    self._publish_receipts()
                 self._holding = holding
                 if state != TestStatus.STATE_IDLE:
                     self._committed_pub.publish(Int64(data=int(step)))
                 if state in (TestStatus.STATE_DONE, TestStatus.STATE_ABORTED):
                     self.final_recorded = True
                     self._final_pub.publish(Int64(data=status_stamp_ns(data)))
+            return True
         return callback
 
     def _receipted(self, topic: str, record, cls):
         """The callback of answer topic `topic` (of message class `cls`): records the
-        message (`record`), keeps its header stamp, and while the test holds publishes the
-        receipts."""
+        message (`record`), keeps it as the topic's last, and while the test holds publishes
+        the receipts."""
+        self._answer_classes[topic] = cls
+
         def callback(data: bytes, msg=None) -> None:
-            record(data, msg)
-            self.receipts[topic] = header_stamp_ns(data, cls)
-            if self._holding and self.failed is None:
-                self._receipts_pub.publish(String(data=receipts.encode(self.receipts)))
+            if record(data, msg):
+                self._last_answers[topic] = data
+                if self._holding:
+                    self._publish_receipts()
         return callback
+
+    def _publish_receipts(self) -> None:
+        """The step and header stamp of the last message recorded on each answer topic
+        (airspring_core.receipts), read from its bytes only now: a hold is rare."""
+        got = {}
+        for topic, data in self._last_answers.items():
+            msg = deserialize_message(data, self._answer_classes[topic])
+            got[topic] = (msg.step, stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec))
+        self._receipts_pub.publish(String(data=receipts.encode(got)))
 
     def local_callback(self, sub):
         """The callback of subscription `sub` for a message object published in this process

@@ -457,12 +457,20 @@ def resume_parameters(source_bag, backend: str = 'sim', replay_bag=None) -> tupl
     """(parameters, last committed step) of an interrupted test's bag, for `run(resume=...)`.
 
     Refuses a bag whose test finished ("nothing to resume") and, with the replay backend, a
-    replayed specimen or structure other than the recorded one.
+    replayed specimen or structure other than the recorded one. A bag that lacks a committed
+    step's command or reaction (a recorder killed between a step's status and its reaction) is
+    resumed after the last step before the first one it lacks.
     """
-    from airspring_integrator.bag import STATUS_DONE, bag_series
+    from airspring_integrator.bag import STATUS_DONE, as_record, bag_series
     from airspring_integrator.bag import specimen_series
+    from airspring_integrator.bag.specimens import missing_steps
 
-    rec = specimen_series(source_bag)
+    record = as_record(source_bag)
+    rec = specimen_series(record)
+    missing = missing_steps(record, rec.specimens)
+    if missing:
+        first = min(steps[0] for steps in missing.values())
+        rec = rec.head(sum(1 for n in rec.step if n < first))
     if len(rec) == 0:
         raise PreflightError(f'bag {source_bag} holds no committed step to resume from')
     if list(rec.step) != list(range(len(rec))):

@@ -52,18 +52,7 @@ def stamp_ns(sec: int, nanosec: int) -> int:
 
 def status_stamp_ns(data: bytes) -> int:
     """The header stamp [ns] of a serialized TestStatus: read from its bytes, else deserialized."""
-    return header_stamp_ns(data)
-
-
-def header_stamp_ns(data: bytes, cls=None) -> int:
-    """The header stamp [ns] of a serialized message of class `cls` (default TestStatus) that
-    starts with std_msgs/Header, as every recorded airspring message does: read from its bytes,
-    else deserialized."""
     if len(data) >= 12 and data[:2] == _CDR_LE:
         return stamp_ns(*_STAMP.unpack_from(data, 4))
-    if cls is None:
-        stamp = _deserialized(data).header.stamp
-    else:
-        from rclpy.serialization import deserialize_message
-        stamp = deserialize_message(data, cls).header.stamp
+    stamp = _deserialized(data).header.stamp
     return stamp_ns(stamp.sec, stamp.nanosec)

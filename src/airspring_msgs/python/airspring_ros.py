@@ -158,14 +158,19 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args=None,
     rclpy.init(args=args)
     nodes = []
     code = EXIT_OK
+    built = False
     try:
         for factory in factories:
             nodes.append(factory())
         local = setup(nodes) if setup is not None else None
+        built = True
         spin(*nodes, local=local)
     except ValueError as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        code = EXIT_BAD_PARAMETER
+        if built:  # (a bug: parameters are checked while the nodes are built)
+            code = _crashed()
+        else:
+            print(f'error: {exc}', file=sys.stderr)
+            code = EXIT_BAD_PARAMETER
     except NodeExit as exc:
         code = exc.code
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -190,6 +195,9 @@ def _crashed() -> int:
     """The traceback of the exception being handled, on stderr, and its exit code: not 1,
     which a node's test abort exits with, so that `airspring run` names the error."""
     traceback.print_exc()
+    exc = sys.exc_info()[1]
+    # (the line `airspring run` shows, which names the error even when its type does not)
+    print(f'error: {type(exc).__name__}: {" ".join(str(exc).split())}', file=sys.stderr)
     return EXIT_CRASHED
 
 

@@ -81,11 +81,17 @@ def missing_steps(record, specimens: Sequence[str] = ('',)) -> dict:
     lacks: {specimen: [step, ...]}, only for the specimens that lack any; empty for a record
     that holds every committed step of every specimen. A step is committed when a RUNNING,
     PAUSED or DONE status of it is in the bag (the integrator publishes one once every answer
-    of the step is in). `record` a BagRecord (:func:`as_record`); `specimens` as the test
-    names them (('',): the SDOF's un-namespaced topics)."""
+    of the step is in), and step 0 only when a later step is: before step 0 is answered, the
+    integrator's statuses (the start's, an operator's pause) carry step 0 too. (A step that
+    went on to a limit's HOLDING or ABORTED status is not counted.) `record` a BagRecord
+    (:func:`as_record`); `specimens` as the test names them (('',): the SDOF's
+    un-namespaced topics).
+    """
     done = (TestState.RUNNING, TestState.PAUSED, TestState.DONE)
     committed = {int(m.step) for _, m in record.topics.get('/' + topology.STATUS, [])
                  if m.state in done}
+    if committed and max(committed) == 0:
+        committed.clear()
     out = {}
     for s in specimens:
         held = [{int(m.step) for _, m in
