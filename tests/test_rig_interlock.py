@@ -250,3 +250,52 @@ def test_a_rig_refuses_to_start_on_a_readable_secret_file(tmp_path, secret, pkg)
     assert out.stderr.strip().splitlines()[-1] == (
         f'error: auth_file {path} has mode 0644; it must be readable by its owner only '
         '(chmod 600)')
+
+
+def test_a_repeat_that_comes_while_the_answer_is_delayed_is_not_answered_before_it(tmp_path,
+                                                                                  secret):
+    # The sim rig answers a step after `delay` s. A repeat of the step in that time (the
+    # integrator's watchdog re-sending) must not send the answer early and unstamped: each answer
+    # goes out once, when its delay ends, with its stamp; a repeat after that is answered again
+    # with the same message (the recorder's receipts key answers by step and stamp).
+    signer, path = secret
+    procs = start_nodes(tmp_path, path, (('airspring_rig_sim', 'rig'),
+                                         ('airspring_rig_sim', 'bellows'),
+                                         ('airspring_rig_sim', 'pressure_controller')),
+                        extra=('-p', 'delay:=1.0'))
+    try:
+        with ros_node('repeats') as (node, ex):
+            reactions = []
+            node.create_subscription(ReactionMeasurement, topology.REACTION, reactions.append,
+                                     qos(topology.STEP_QOS))
+            cmd = node.create_publisher(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
+                                        qos(topology.STEP_QOS))
+            sp = node.create_publisher(PressureSetpoint, topology.PRESSURE_SETPOINT,
+                                       qos(topology.STEP_QOS))
+            assert spin_until(ex, lambda: cmd.get_subscription_count() >= 1
+                              and sp.get_subscription_count() >= 1
+                              and node.count_publishers(topology.REACTION) >= 1, 60.0)
+
+            def send(step, stroke):
+                sp.publish(signer.sign(SP, PressureSetpoint(step=step, pressure_gauge=2.0e5)))
+                cmd.publish(signer.sign(CMD, DisplacementCommand(step=step, time=step * 1e-3,
+                                                                 stroke=stroke)))
+            for _ in range(30):  # step 0 until its answer is back (the nodes' writers matched)
+                send(0, 0.0)
+                if spin_until(ex, lambda: any(r.step == 0 for r in reactions), 3.0):
+                    break
+            spin_until(ex, lambda: False, 1.5)
+            send(1, 0.001)
+            spin_until(ex, lambda: False, 0.3)
+            send(1, 0.001)  # a repeat while the answer waits out its delay
+            assert spin_until(ex, lambda: any(r.step == 1 for r in reactions), 10.0)
+            spin_until(ex, lambda: False, 0.5)
+            first = [r for r in reactions if r.step == 1]
+            stamp = first[0].header.stamp
+            assert len(first) == 1 and (stamp.sec, stamp.nanosec) != (0, 0)
+            send(1, 0.001)  # a repeat once it is out: answered again, the same message
+            assert spin_until(ex, lambda: sum(r.step == 1 for r in reactions) == 2, 10.0)
+            again = [r for r in reactions if r.step == 1][1]
+            assert again.header.stamp == first[0].header.stamp and again.force == first[0].force
+    finally:
+        stop_nodes(procs)

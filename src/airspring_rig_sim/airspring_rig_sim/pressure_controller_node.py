@@ -56,6 +56,7 @@ class PressureControllerNode(SimLifecycleNode):
             max_pressure_gauge=cfg['max_pressure_gauge'])
         self._time_scale = cfg['time_scale']
         self._last = None  # (step, PressureMeasurement) of the last answered set-point
+        self._sent = None  # the step whose answer went out last (after its settling)
         self._gate = StepGate(topology.PRESSURE_SETPOINT)
         self._forwarded = None  # step of the last set-point forwarded to the bellows
         self._limit_pub = self.publisher(LimitEvent, topology.LIMIT_EVENT, topology.LATCHED_QOS)
@@ -77,7 +78,8 @@ class PressureControllerNode(SimLifecycleNode):
         verdict = self._gate.check(msg.step, pressure_gauge=msg.pressure_gauge)
         if verdict == REPEAT:
             # A repeated set-point (e.g. after an integrator restart): answer again, do not re-apply.
-            if self._last is not None and self._last[0] == msg.step:
+            if self._last is not None and self._last[0] == msg.step and \
+                    self._sent == msg.step:  # (else it goes out when its settling ends)
                 self._pub.publish(self._last[1])
             return
         if verdict == IGNORED:
@@ -117,6 +119,7 @@ class PressureControllerNode(SimLifecycleNode):
 
     def _publish(self, out: PressureMeasurement) -> None:
         out.header.stamp = header_stamp(self.get_clock())
+        self._sent = out.step
         self._pub.publish(out)
 
 

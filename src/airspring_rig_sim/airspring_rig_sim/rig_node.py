@@ -49,6 +49,7 @@ class RigNode(SimLifecycleNode):
         self._delay = cfg['delay']
         self._pending = None   # (step, DisplacementCommand to the specimen, wall delay [s])
         self._answered = None  # (step, ReactionMeasurement)
+        self._sent = None  # the step whose answer went out last (after its delay)
         self._gate = StepGate(topology.DISPLACEMENT_COMMAND)
         self._limit_pub = self.publisher(LimitEvent, topology.LIMIT_EVENT, topology.LATCHED_QOS)
         self._to_specimen = self.publisher(DisplacementCommand, topology.SPECIMEN_STROKE,
@@ -70,7 +71,8 @@ class RigNode(SimLifecycleNode):
         verdict = self._gate.admit(msg.step, stroke=msg.stroke)
         if verdict == REPEAT:  # answer again (or ask the specimen again), never re-apply
             if self._answered is not None and msg.step == self._answered[0]:
-                self._reaction.publish(self._answered[1])
+                if self._sent == msg.step:  # (else it goes out when its delay ends)
+                    self._reaction.publish(self._answered[1])
             elif self._pending is not None and msg.step == self._pending[0]:
                 self._to_specimen.publish(self._pending[1])
             return
@@ -110,6 +112,7 @@ class RigNode(SimLifecycleNode):
 
     def _publish(self, out) -> None:
         out.header.stamp = header_stamp(self.get_clock())
+        self._sent = out.step
         self._reaction.publish(out)
 
 
