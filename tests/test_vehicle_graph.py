@@ -290,6 +290,13 @@ def test_a_bag_that_lacks_a_corners_steps_is_incomplete_and_the_report_names_the
     assert summary['final_state'] == 'DONE' and summary['steps'] == 56
     assert out.stderr.strip() == ('airspring: warning: the record is incomplete (committed '
                                   'steps without a command or reaction in the bag: rl 57-66)')
+    # Too few steps before the first one missing for any figure: one line that names them
+    copy_bag(cwd / 'bag', tmp_path / 'early', lambda name, msg: not (
+        name == '/fr/reaction' and msg.step == 2))
+    out = airspring('report', str(tmp_path / 'early'), '--json', cwd=tmp_path)
+    assert out.returncode == 2 and out.stderr.strip() == (
+        'airspring: error: the bag lacks committed steps (fr 2): a report needs step 0 and at '
+        'least two more before step 2')
 
 
 def test_resume_of_a_bag_that_lacks_a_corners_step_goes_on_after_the_last_step_before_it(

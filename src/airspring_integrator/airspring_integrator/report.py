@@ -155,6 +155,12 @@ def report_structure(path, plot: str = None) -> dict:
         # The scheme is replayed through the recorded forces: only up to the first step missing
         first = min(int(steps[0]) for steps in missing.values())
         record = record.head(int(np.searchsorted(record.step, first)))
+        if len(record) < 3:
+            from airspring_integrator.bag.specimens import step_ranges
+            raise ValueError('the bag lacks committed steps ('
+                             + '; '.join(f'{s} {step_ranges(v)}' for s, v in missing.items())
+                             + f'): a report needs step 0 and at least two more before step '
+                             f'{first}')
     params = _reportable(record)
     exp = StructureExperiment(params)
     run = recorded_run(params, record.stroke_command, record.stroke, record.force)
