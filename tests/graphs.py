@@ -10,6 +10,16 @@ from airspring_integrator.processes import NodeProcess
 SIM_NODES = tuple((pkg, exe) for pkg, exe, _ in topology.BACKENDS['sim'])
 
 
+def log_tails(tmp: pathlib.Path, lines: int = 8) -> str:
+    """The last `lines` lines of each node log in `tmp`, for an assertion's message: what the
+    nodes said when a test's condition did not come."""
+    parts = []
+    for log in sorted(tmp.glob('*.log')):
+        tail = log.read_text(errors='replace').splitlines()[-lines:]
+        parts.append(f'--- {log.name}\n' + '\n'.join(tail))
+    return '\n'.join(parts)
+
+
 @contextlib.contextmanager
 def graph(tmp: pathlib.Path, case: str, sets=None, integrator=True, wait_for=('probe',),
           before_integrator=None):

@@ -52,3 +52,43 @@ def status_probe(name: str = 'probe'):
         status = []
         node.create_subscription(TestStatus, topology.STATUS, status.append, qos(topology.STATUS_QOS))
         yield node, executor, status
+
+
+def call(executor, client, request, timeout: float = 20.0, resend: float = None):
+    """The response to `request` on `client`, spinning `executor` for at most `timeout` [s];
+    AssertionError without one. With `resend` [s], an idempotent request is sent again each
+    `resend` seconds until it is answered: a server takes a request as soon as it has matched
+    the client's request writer, but answers it only if its response writer has matched the
+    client's response reader within 100 ms (rmw_fastrtps), and that can lag under load, so
+    the first response may be lost."""
+    deadline = time.monotonic() + timeout
+    futures = []
+    while time.monotonic() < deadline:
+        futures.append(client.call_async(request))
+        until = deadline if resend is None else min(deadline, time.monotonic() + resend)
+        if spin_until(executor, lambda: any(f.done() for f in futures),
+                      until - time.monotonic()):
+            return next(f for f in futures if f.done()).result()
+    raise AssertionError(f'{client.srv_name}: no response in {timeout} s '
+                         f'({len(futures)} requests sent)')
+
+
+def lifecycle(node, executor, name: str):
+    """(transition(id) -> success, state() -> id): lifecycle_msgs clients of node `name`, once
+    both of its services answer. GetState is idempotent and is re-sent until answered; a
+    transition is not, so the change_state path is proven first by a ChangeState with a label
+    that names no transition (answered with success false, and nothing changes)."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+    change = node.create_client(ChangeState, f'{name}/change_state')
+    get = node.create_client(GetState, f'{name}/get_state')
+    assert change.wait_for_service(timeout_sec=20.0) and get.wait_for_service(timeout_sec=5.0)
+    probe = ChangeState.Request(transition=Transition(label='no such transition'))
+    assert not call(executor, change, probe, resend=2.0).success
+
+    def transition(tid: int) -> bool:
+        return call(executor, change, ChangeState.Request(transition=Transition(id=tid))).success
+
+    def state() -> int:
+        return call(executor, get, GetState.Request(), resend=2.0).current_state.id
+    return transition, state

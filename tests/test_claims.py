@@ -55,6 +55,13 @@ def test_a_reaction_the_recorder_missed_is_the_force_the_integrators_status_comm
     from airspring_integrator.bag.specimens import missing_steps, step_ranges
     assert missing_steps(read_bag(tmp_path / 'bag')) == {'': [2, 3]}
     assert step_ranges([2, 3]) == '2-3' and step_ranges([0, 4, 5, 9]) == '0, 4-5, 9'
+    # what a report replays, or a resume goes on from: the steps before the first missing one
+    from airspring_integrator.bag.specimens import before_missing, specimen_series
+    whole = specimen_series(read_bag(tmp_path / 'bag'), ('',))
+    assert whole.step.tolist() == [0, 1, 2, 3, 4]
+    cut = before_missing(whole, missing_steps(read_bag(tmp_path / 'bag')))
+    assert cut.step.tolist() == [0, 1] and cut.force[:, 0].tolist() == [0.0, 100.0]
+    assert before_missing(whole, {}) is whole
     # The start's status (RUNNING, sent with the first command) carries step 0 before step 0 is
     # answered: a test aborted then lacks no committed step.
     with BagWriter(tmp_path / 'aborted') as writer:

@@ -18,7 +18,6 @@ import numpy as np
 import pytest
 from airspring_msgs.msg import TestStatus
 from lifecycle_msgs.msg import State, Transition
-from lifecycle_msgs.srv import ChangeState, GetState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -27,7 +26,7 @@ from airspring_integrator.bag import bag_series, read_bag
 from airspring_integrator.processes import NodeProcess, executable
 from airspring_core import topology
 from airspring_ros import qos
-from rostest import holds, ros_node, spin_until
+from rostest import holds, lifecycle, ros_node, spin_until
 
 CASE = 'paper-step-10kN'
 STEPS = 200
@@ -333,24 +332,6 @@ def test_limit_with_hold_policy_holds_and_the_device_keeps_its_position(tmp_path
             for p in procs.values():
                 p.stop()
     assert dev.moves()[-1]['step'] == 14
-
-
-def lifecycle(node, executor, name):
-    change = node.create_client(ChangeState, f'{name}/change_state')
-    get = node.create_client(GetState, f'{name}/get_state')
-    assert change.wait_for_service(timeout_sec=20.0) and get.wait_for_service(timeout_sec=5.0)
-
-    def call(client, request):
-        future = client.call_async(request)
-        assert spin_until(executor, future.done, 20.0)
-        return future.result()
-
-    def transition(tid):
-        return call(change, ChangeState.Request(transition=Transition(id=tid))).success
-
-    def state():
-        return call(get, GetState.Request()).current_state.id
-    return transition, state
 
 
 def test_lifecycle_configure_without_device_fails_then_activate_deactivate_cleanup(tmp_path):

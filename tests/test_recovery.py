@@ -13,7 +13,7 @@ from airspring_msgs.msg import TestStatus
 from airspring_integrator.bag import bag_series, read_bag
 from airspring_integrator.processes import NodeProcess, executable
 from airspring_core import topology
-from graphs import graph
+from graphs import graph, log_tails
 from rostest import spin_until, status_probe
 
 CASE = 'paper-step-10kN'
@@ -84,16 +84,20 @@ def test_a_restarted_rigs_answer_is_accepted_only_once_the_recorder_has_it(tmp_p
     # A restarted node's new writer matches each reader on its own, and may reach the integrator
     # before the recorder (airspring_core.receipts). After a watchdog hold the integrator
     # therefore takes an answer only once the recorder reports that it recorded that very
-    # message. Here, in the hold, the integrator is stopped (SIGSTOP: no re-send) while the rig
-    # restarts; once the recorder has matched the restarted rig it is stopped too, and the
-    # integrator continued. The rig's answer to the re-sent command reaches the probe, yet the
-    # test stays held at its step; the recorder continued (SIGCONT) gets it, the test goes
-    # on, and the bag holds every step once. (With the recorder's match counts as the check,
-    # as before, the answer was taken at once and the test went on: steps 51 and 52.)
+    # message. Here the watchdog re-sends every STEP_TIMEOUT s. Right after the hold begins the
+    # rig is restarted; once the recorder has matched it (and the rig is up), and before the
+    # next re-send, the recorder is stopped (SIGSTOP). The rig's answer to that re-send reaches
+    # the probe and the integrator, yet the test stays held at its step; the recorder continued
+    # (SIGCONT) records it, the test goes on, and the bag holds every step once. (With the
+    # recorder's match counts as the check, as before, the answer was taken at once: the
+    # counts matched.) No process is stopped while another starts or matches: a participant
+    # started while another is stopped did not come up for 30 s in 2 of 16 runs of an earlier
+    # version of this test, which stopped the integrator during the rig's restart.
     import airspring_ros
     from airspring_msgs.msg import ReactionMeasurement
     from std_msgs.msg import String
-    with graph(tmp_path, CASE, {'delay': 0.01, 'step_timeout': 2.0,
+    step_timeout = 10.0
+    with graph(tmp_path, CASE, {'delay': 0.01, 'step_timeout': step_timeout,
                                 'abort_timeout': 90.0}) as procs:
         with status_probe() as (node, executor, status):
             reactions, reports = [], {}
@@ -108,40 +112,48 @@ def test_a_restarted_rigs_answer_is_accepted_only_once_the_recorder_has_it(tmp_p
                 counts = reports.get('recorder', {}).get('subscribes', {}).get('/reaction')
                 return counts is not None and min(counts) >= n
 
+            def state():  # what the probe saw, and what the nodes said, for a failure's message
+                return (f'held at {held}; reactions since: {[r.step for r in reactions[seen:]]}; '
+                        f'statuses since: {[(m.state, m.step) for m in status[stopped:]]}; '
+                        f'match reports: {json.dumps(reports)}\n{log_tails(tmp_path)}')
+
             assert spin_until(executor, lambda: status and status[-1].step >= 50, 60.0)
             assert recorder_matched(1)
             procs['rig'].kill()
             assert spin_until(executor, lambda: status[-1].state == TestStatus.STATE_HOLDING,
-                              30.0)
+                              step_timeout + 30.0)
+            since = time.monotonic()  # (the integrator has just re-sent: the next in 10 s)
             held = status[-1].step  # (a HOLDING status carries the last step committed)
-            procs['integrator'].send(signal.SIGSTOP)
+            seen, stopped = len(reactions), len(status)
+            restarted = tmp_path / 'rig-restarted.log'
+            procs['rig'] = NodeProcess('airspring_rig_sim', 'rig', ros_args=[
+                '--params-file', str(tmp_path / 'case.yaml')], log=open(restarted, 'w'))
+            # the killed rig's writer stays matched until its lease ends (20 s): 2 = it and
+            # the restarted one
+            assert spin_until(executor, lambda: recorder_matched(2) and 'active: serving'
+                              in restarted.read_text(), step_timeout - 3.0), state()
+            spin_until(executor, lambda: False, 1.0)  # (the rig's writers match the readers)
+            assert time.monotonic() - since < step_timeout - 1.0, state()
+            assert len(reactions) == seen, state()  # (nothing re-sent to it yet)
+            procs['recorder'].send(signal.SIGSTOP)
             try:
-                seen = len(reactions)
-                log = open(tmp_path / 'rig-restarted.log', 'w')
-                procs['rig'] = NodeProcess('airspring_rig_sim', 'rig', ros_args=[
-                    '--params-file', str(tmp_path / 'case.yaml')], log=log)
-                # the killed rig's writer stays matched until its lease ends (20 s): 2 = it and
-                # the restarted one
-                assert spin_until(executor, lambda: recorder_matched(2), 30.0)
-                procs['recorder'].send(signal.SIGSTOP)
-            finally:
-                procs['integrator'].send(signal.SIGCONT)
-            try:
-                stopped = len(status)
                 assert spin_until(executor, lambda: any(r.step == held + 1
-                                                        for r in reactions[seen:]), 30.0)
+                                                        for r in reactions[seen:]), 30.0), state()
                 spin_until(executor, lambda: False, 2.0)  # the integrator had it 2 s ago
-                assert status[-1].state == TestStatus.STATE_HOLDING
                 assert [(m.state, m.step) for m in status[stopped:]] == \
-                    [(TestStatus.STATE_HOLDING, held)] * (len(status) - stopped)
+                    [(TestStatus.STATE_HOLDING, held)] * (len(status) - stopped), state()
+                assert status[-1].state == TestStatus.STATE_HOLDING, state()
             finally:
                 procs['recorder'].send(signal.SIGCONT)
-            assert spin_until(executor, lambda: status[-1].state == TestStatus.STATE_DONE,
-                              120.0)
-        assert procs['integrator'].wait(timeout=30) == 0
+            assert spin_until(executor, lambda: any(m.state == TestStatus.STATE_RUNNING
+                                                    for m in status[stopped:]),
+                              step_timeout + 30.0), state()
+        assert procs['integrator'].wait(timeout=120) == 0, log_tails(tmp_path)
     assert_same_trajectory(bag_series(tmp_path / 'bag'), reference)
     answered = [m.step for _, m in read_bag(tmp_path / 'bag').topic(topology.REACTION)]
     assert sorted(set(answered)) == list(range(201)) and held + 1 in answered
+    final = [m.state for _, m in read_bag(tmp_path / 'bag').topic(topology.STATUS)][-1]
+    assert final == TestStatus.STATE_DONE
 
 
 @pytest.mark.parametrize('compose', [False, True], ids=['separate', 'composed'])

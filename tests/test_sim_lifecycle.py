@@ -18,8 +18,7 @@ from airspring_core.parameters import SPRING_PARAMETERS
 from airspring_core.specimens.bellows import make_spring
 from airspring_integrator.processes import NodeProcess
 from airspring_ros import qos
-from rostest import ros_node, spin_until
-from test_hw_bridge import lifecycle  # the lifecycle_msgs client both backends answer
+from rostest import lifecycle, ros_node, spin_until  # lifecycle: the client both backends answer
 
 QUIET = 1.0  # [s] spun while a node that is not active must stay silent
 

@@ -11,6 +11,7 @@ from airspring_core.simulation import Series
 from airspring_core.states import TestState
 from airspring_core.stiffness import StiffnessEstimator
 from airspring_integrator import bag as bagmod
+from airspring_integrator.bag.specimens import before_missing, missing_steps, step_ranges
 from airspring_integrator import config
 
 def _jsonable(value):
@@ -99,7 +100,7 @@ def report_bag(path, plot: str = None) -> dict:
                      'pressure': record.pressure}
     out['bag'] = str(path)
     out['complete'] = bool(record.complete)
-    _mark_missing(out, _missing(bag, ('',)))
+    _mark_missing(out, missing_steps(bag, ('',)))
     states = [s for s in record.state if s != bagmod.STATE_NONE]
     out['final_state'] = TestState(states[-1]).name if states else 'UNKNOWN'
     if states and not TestState(states[-1]).final:
@@ -113,18 +114,10 @@ def report_bag(path, plot: str = None) -> dict:
     return out
 
 
-def _missing(bag, specimens) -> dict:
-    """{specimen: [step, ...]} of the committed steps whose command or reaction of the
-    specimen the bag lacks (bag.specimens.missing_steps)."""
-    from airspring_integrator.bag.specimens import missing_steps
-    return missing_steps(bag, specimens)
-
-
 def _mark_missing(out: dict, missing: dict) -> None:
     """A record that lacks a committed step's command or reaction of a specimen (`missing`,
-    from :func:`_missing`) is incomplete: `complete` False, and `missing_steps` {specimen:
+    from bag.specimens.missing_steps) is incomplete: `complete` False, and `missing_steps` {specimen:
     'steps as ranges'} (the SDOF's one specimen named '')."""
-    from airspring_integrator.bag.specimens import step_ranges
     if missing:
         out['complete'] = False
         out['missing_steps'] = {s: step_ranges(steps) for s, steps in missing.items()}
@@ -150,17 +143,15 @@ def report_structure(path, plot: str = None) -> dict:
     bag = bagmod.as_record(path)
     record = specimen_series(bag)
     final_state = _final_state(record.state)
-    missing = _missing(bag, record.specimens)
-    if missing:
-        # The scheme is replayed through the recorded forces: only up to the first step missing
+    missing = missing_steps(bag, record.specimens)
+    # The scheme is replayed through the recorded forces: only up to the first step missing
+    record = before_missing(record, missing)
+    if missing and len(record) < 3:
         first = min(int(steps[0]) for steps in missing.values())
-        record = record.head(int(np.searchsorted(record.step, first)))
-        if len(record) < 3:
-            from airspring_integrator.bag.specimens import step_ranges
-            raise ValueError('the bag lacks committed steps ('
-                             + '; '.join(f'{s} {step_ranges(v)}' for s, v in missing.items())
-                             + f'): a report needs step 0 and at least two more before step '
-                             f'{first}')
+        raise ValueError('the bag lacks committed steps ('
+                         + '; '.join(f'{s} {step_ranges(v)}' for s, v in missing.items())
+                         + f'): a report needs step 0 and at least two more before step '
+                         f'{first}')
     params = _reportable(record)
     exp = StructureExperiment(params)
     run = recorded_run(params, record.stroke_command, record.stroke, record.force)

@@ -463,14 +463,11 @@ def resume_parameters(source_bag, backend: str = 'sim', replay_bag=None) -> tupl
     """
     from airspring_integrator.bag import STATUS_DONE, as_record, bag_series
     from airspring_integrator.bag import specimen_series
-    from airspring_integrator.bag.specimens import missing_steps
+    from airspring_integrator.bag.specimens import before_missing, missing_steps
 
     record = as_record(source_bag)
     rec = specimen_series(record)
-    missing = missing_steps(record, rec.specimens)
-    if missing:
-        first = min(steps[0] for steps in missing.values())
-        rec = rec.head(sum(1 for n in rec.step if n < first))
+    rec = before_missing(rec, missing_steps(record, rec.specimens))
     if len(rec) == 0:
         raise PreflightError(f'bag {source_bag} holds no committed step to resume from')
     if list(rec.step) != list(range(len(rec))):

@@ -103,6 +103,16 @@ def missing_steps(record, specimens: Sequence[str] = ('',)) -> dict:
     return out
 
 
+def before_missing(series: 'SpecimenSeries', missing: dict) -> 'SpecimenSeries':
+    """The rows of `series` before the first step that `missing` (:func:`missing_steps`) names
+    for any specimen: what can be replayed or resumed of a bag with holes. `series` itself
+    when nothing is missing."""
+    if not missing:
+        return series
+    first = min(int(steps[0]) for steps in missing.values())
+    return series.head(int(np.searchsorted(series.step, first)))
+
+
 def step_ranges(steps: Sequence[int]) -> str:
     """'3, 57-66' for [3, 57, 58, ..., 66]: sorted steps as ranges, for a message."""
     parts = []
