@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import signal
 import subprocess
 import time
@@ -80,6 +81,22 @@ def test_killed_rig_holds_then_resumes_after_restart(tmp_path, reference):
     assert committed == sorted(committed)
 
 
+def watch_answers(node):
+    """(reactions, reports): the probe `node`'s lists of the rig's reactions and of each node's
+    last endpoint report (topology.MATCHED), by node."""
+    import airspring_ros
+    from airspring_msgs.msg import ReactionMeasurement
+    from std_msgs.msg import String
+    reactions, reports = [], {}
+    node.create_subscription(ReactionMeasurement, topology.REACTION, reactions.append,
+                             airspring_ros.qos(topology.STEP_QOS))
+    node.create_subscription(
+        String, topology.MATCHED,
+        lambda m: reports.__setitem__(json.loads(m.data)['node'], json.loads(m.data)),
+        airspring_ros.qos(topology.MATCH_REPORT.reader_qos))
+    return reactions, reports
+
+
 def test_a_restarted_rigs_answer_is_accepted_only_once_the_recorder_has_it(tmp_path, reference):
     # A restarted node's new writer matches each reader on its own, and may reach the integrator
     # before the recorder (airspring_core.receipts). After a watchdog hold the integrator
@@ -93,20 +110,11 @@ def test_a_restarted_rigs_answer_is_accepted_only_once_the_recorder_has_it(tmp_p
     # counts matched.) No process is stopped while another starts or matches: a participant
     # started while another is stopped did not come up for 30 s in 2 of 16 runs of an earlier
     # version of this test, which stopped the integrator during the rig's restart.
-    import airspring_ros
-    from airspring_msgs.msg import ReactionMeasurement
-    from std_msgs.msg import String
     step_timeout = 10.0
     with graph(tmp_path, CASE, {'delay': 0.01, 'step_timeout': step_timeout,
                                 'abort_timeout': 90.0}) as procs:
         with status_probe() as (node, executor, status):
-            reactions, reports = [], {}
-            node.create_subscription(ReactionMeasurement, topology.REACTION, reactions.append,
-                                     airspring_ros.qos(topology.STEP_QOS))
-            node.create_subscription(
-                String, topology.MATCHED,
-                lambda m: reports.__setitem__(json.loads(m.data)['node'], json.loads(m.data)),
-                airspring_ros.qos(topology.MATCH_REPORT.reader_qos))
+            reactions, reports = watch_answers(node)
 
             def recorder_matched(n):
                 counts = reports.get('recorder', {}).get('subscribes', {}).get('/reaction')
@@ -135,10 +143,10 @@ def test_a_restarted_rigs_answer_is_accepted_only_once_the_recorder_has_it(tmp_p
             spin_until(executor, lambda: False, 1.0)  # (the rig's writers match the readers)
             assert time.monotonic() - since < step_timeout - 1.0, state()
             assert len(reactions) == seen, state()  # (nothing re-sent to it yet)
-            procs['recorder'].send(signal.SIGSTOP)
+            procs['recorder'].send(signal.SIGSTOP)  # (stopped for less than the 20 s lease)
             try:
                 assert spin_until(executor, lambda: any(r.step == held + 1
-                                                        for r in reactions[seen:]), 30.0), state()
+                                                        for r in reactions[seen:]), 15.0), state()
                 spin_until(executor, lambda: False, 2.0)  # the integrator had it 2 s ago
                 assert [(m.state, m.step) for m in status[stopped:]] == \
                     [(TestStatus.STATE_HOLDING, held)] * (len(status) - stopped), state()
@@ -154,6 +162,75 @@ def test_a_restarted_rigs_answer_is_accepted_only_once_the_recorder_has_it(tmp_p
     assert sorted(set(answered)) == list(range(201)) and held + 1 in answered
     final = [m.state for _, m in read_bag(tmp_path / 'bag').topic(topology.STATUS)][-1]
     assert final == TestStatus.STATE_DONE
+
+
+def test_a_rig_restarted_during_a_pause_is_answered_only_once_the_recorder_has_it(tmp_path,
+                                                                                   reference):
+    # A rig-side node restarted while the test is paused is in no watchdog hold: the integrator
+    # sees the new writer on its answer topic, and from the resume on takes that specimen's
+    # answers only once the recorder has recorded them (as in a watchdog hold). Here the rig
+    # is killed and restarted during a pause at step 50; once the recorder and the integrator
+    # have seen it, the recorder is stopped (SIGSTOP) and the test resumed. The rig's answer
+    # of step 51 reaches the probe, yet step 51 is not committed: the test holds at once; the
+    # recorder continued reports the answers, the test goes on, and the bag holds every step
+    # once. (Without the new writer's gate, step 51 was committed at once, while the recorder
+    # was stopped.)
+    from std_srvs.srv import Trigger
+    with graph(tmp_path, CASE, {'delay': 0.01, 'pause_at_step': 50, 'abort_timeout': 90.0}) \
+            as procs:
+        with status_probe() as (node, executor, status):
+            reactions, reports = watch_answers(node)
+            resume = node.create_client(Trigger, 'resume_test')
+
+            def state():  # what the probe saw, and what the nodes said, for a failure's message
+                return (f'reactions since: {[r.step for r in reactions[seen:]]}; statuses '
+                        f'since: {[(m.state, m.step, m.reason) for m in status[paused:]][-6:]}; '
+                        f'match reports: {json.dumps(reports)}\n{log_tails(tmp_path)}')
+
+            assert spin_until(executor, lambda: status and status[-1].state
+                              == TestStatus.STATE_PAUSED, 60.0)
+            paused = len(status)
+            assert status[-1].step == 50
+            procs['rig'].kill()
+            seen = len(reactions)
+            restarted = tmp_path / 'rig-restarted.log'
+            procs['rig'] = NodeProcess('airspring_rig_sim', 'rig', ros_args=[
+                '--params-file', str(tmp_path / 'case.yaml')], log=open(restarted, 'w'))
+            # 2 writers of /reaction: the killed rig's (until its lease ends) and the new one
+            assert spin_until(executor, lambda: min(reports.get('recorder', {}).get(
+                'subscribes', {}).get('/reaction', [0])) >= 2 and 'active: serving'
+                in restarted.read_text(), 30.0), state()
+            # ... and the integrator has seen the new writer while the test is paused
+            assert spin_until(executor, lambda: 'a new writer on /reaction' in (
+                tmp_path / 'integrator.log').read_text(), 10.0), state()
+            spin_until(executor, lambda: False, 1.0)  # (the rig's writers match the readers)
+            assert resume.wait_for_service(timeout_sec=10.0)
+            procs['recorder'].send(signal.SIGSTOP)  # (stopped for less than the 20 s lease)
+            try:
+                resume.call_async(Trigger.Request())  # (its answer is not needed: the status)
+                assert spin_until(executor, lambda: any(r.step == 51 for r in reactions[seen:]),
+                                  12.0), state()
+                spin_until(executor, lambda: False, 1.0)  # the integrator had it 1 s ago
+                assert max(m.step for m in status) == 50, state()
+            finally:
+                procs['recorder'].send(signal.SIGCONT)
+            assert spin_until(executor, lambda: any(m.step == 51 for m in status), 30.0), state()
+            held = [m for m in status[paused:] if m.state == TestStatus.STATE_HOLDING]
+            assert held and re.fullmatch(
+                'the recorder has not reported recording the answer of step 51 on '
+                '/(reaction|pressure); holding until it does', held[0].reason), state()
+            # (and the resumed test's statuses no longer say it is paused)
+            assert [m.reason for m in status[paused:] if m.state == TestStatus.STATE_RUNNING] \
+                == [''] * sum(m.state == TestStatus.STATE_RUNNING for m in status[paused:])
+        assert procs['integrator'].wait(timeout=120) == 0, log_tails(tmp_path)
+    log = (tmp_path / 'integrator.log').read_text()
+    assert log.count('a new writer on /reaction: answers on /reaction, /pressure are taken '
+                     'once the recorder has them') == 1, log
+    kept = re.search(r'ignored messages; (\d+) answers kept until the recorder had them', log)
+    assert kept and int(kept.group(1)) >= 2, log  # (step 51's reaction and pressure at least)
+    assert_same_trajectory(bag_series(tmp_path / 'bag'), reference)
+    answered = [m.step for _, m in read_bag(tmp_path / 'bag').topic(topology.REACTION)]
+    assert sorted(set(answered)) == list(range(201))
 
 
 @pytest.mark.parametrize('compose', [False, True], ids=['separate', 'composed'])

@@ -366,11 +366,13 @@ class PseudoDynamicLoop:
             return None
         if self.state == HOLDING and self.command is not None and self.trip is None:
             self.state = RUNNING  # watchdog hold: the awaited step is still outstanding
+            self.reason = ''
             return self.command
         if self.state not in (PAUSED, HOLDING):
             raise RuntimeError(f'cannot resume: test is {STATE_NAMES[self.state]}')
         self._pause_requested = False
         self.state = RUNNING
+        self.reason = ''  # (a running test's statuses carry no reason)
         self.trip = None
         return self._propose() if self.last is not None else self._first_command()
 

@@ -16,7 +16,10 @@ only once the recorder has recorded that very message:
   holds it publishes each one's step and header stamp (:func:`encode`) on
   `topology.RECORDER_RECEIPTS`;
 * when the hold begins, the integrator gates every answer topic of each specimen it awaits
-  (:meth:`ReceiptGate.hold`). An answer on a gated topic is kept (:meth:`ReceiptGate.offer`)
+  (:meth:`ReceiptGate.hold`); so it does for a specimen when a new writer appears on one of its
+  answer topics while the test is paused or held by a limit (no watchdog hold comes then: a
+  node restarted meanwhile), and the answers kept once the test runs again are taken at the
+  watchdog's hold that follows. An answer on a gated topic is kept (:meth:`ReceiptGate.offer`)
   until the recorder's receipts name its step and stamp (:meth:`ReceiptGate.update`); a later
   answer on the same topic (the rig answering a re-sent command) replaces it. A specimen's
   answers are delivered once each of its gated topics has one the recorder has: a process that
@@ -74,8 +77,11 @@ class ReceiptGate:
 
     def hold(self, specimen, topics) -> None:
         """A hold began awaiting `specimen`: its answers on `topics` are gated until each has
-        one the recorder has recorded."""
-        self._pending.setdefault(specimen, set()).update(topics)
+        one the recorder has recorded. A specimen gated already stays as it is (the topics it
+        has confirmed stay confirmed)."""
+        if specimen in self._pending:
+            return
+        self._pending[specimen] = set(topics)
         for t in topics:
             self._specimen[t] = specimen
 
@@ -101,7 +107,8 @@ class ReceiptGate:
         self.receipts = {t: tuple(v) for t, v in receipts.items()}
         due = []
         for t in [t for t, (key, _) in self._held.items() if self.receipts.get(t) == key]:
-            due += self._confirmed(t, self._held.pop(t)[1])
+            if t in self._held:  # (not dropped by the release of its specimen just before)
+                due += self._confirmed(t, self._held.pop(t)[1])
         return due
 
     def _confirmed(self, topic: str, deliver) -> List[Callable[[], None]]:
@@ -114,6 +121,8 @@ class ReceiptGate:
         if pending:
             return []
         del self._pending[specimen]
+        for t in [t for t in self._held if self._specimen.get(t) == specimen]:
+            del self._held[t]  # a later copy of a confirmed answer (a re-sent step's repeat)
         return list(self._ready.pop(specimen).values())
 
     def clear(self) -> None:

@@ -85,6 +85,7 @@ def test_pause_lands_after_the_awaited_step_and_resume_goes_on_as_the_uninterrup
     lp.pause()                                  # pausing a paused test is allowed
     nxt = lp.resume()
     assert lp.state == loop.RUNNING and nxt.step == 4 and nxt.stroke == strokes[4]
+    assert lp.reason == ''                      # a running test's statuses carry no reason
     # a pause taken back before the step is in: the step commits and the next is commanded
     lp.pause()
     assert lp.resume() is None and lp.state == loop.RUNNING

@@ -100,3 +100,22 @@ def test_receipts_round_trip_and_bad_ones_are_refused_with_the_reason():
                         ('{"/reaction": 5}', 'not {topic'), (None, 'not JSON')):
         with pytest.raises(ValueError, match=words):
             receipts.decode(text)
+
+
+def test_a_released_specimen_keeps_no_answer_and_a_second_hold_changes_nothing():
+    # The rig's answer to a re-sent step comes after its first one was confirmed: once the
+    # specimen is released that later copy is dropped (it is not an answer still missing), and
+    # the watchdog's hold of a specimen gated already keeps what it has confirmed.
+    gate = receipts.ReceiptGate()
+    delivered = []
+    gate.hold('fl', ['/fl/reaction', '/fl/pressure'])
+    gate.update({'/fl/reaction': (51, 10)})
+    assert gate.offer('/fl/reaction', (51, 10), lambda: delivered.append('r')) == []
+    assert gate.offer('/fl/reaction', (51, 20), lambda: delivered.append('r2')) == []
+    gate.hold('fl', ['/fl/reaction', '/fl/pressure'])  # (a second hold: nothing changes)
+    assert gate.pending == {'fl': {'/fl/pressure'}}
+    assert gate.offer('/fl/pressure', (51, 11), lambda: delivered.append('p')) == []
+    for due in gate.update({'/fl/reaction': (51, 10), '/fl/pressure': (51, 11)}):
+        due()
+    assert sorted(delivered) == ['p', 'r'] and gate.held == {} and gate.pending == {}
+    assert not gate.gates('/fl/reaction')

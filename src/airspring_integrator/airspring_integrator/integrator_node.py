@@ -10,7 +10,8 @@ commits step n once every specimen's reaction and pressure of step n is in. Serv
 measurement arrives in `step_timeout` (re-sending to the specimens that have not answered)
 and aborts after `abort_timeout`; in such a hold an answer is accepted only once the recorder has
 recorded that very message (`recorder/receipts`, airspring_core.receipts), so that a restarted
-node's answers are all in the bag. When the test ends the node publishes DONE (or ABORTED) and
+node's answers are all in the bag; so it is after a new writer appears on an answer topic while
+the test is paused or held. When the test ends the node publishes DONE (or ABORTED) and
 exits with 0 (1 on abort) once the recorder reports that status committed (`recorder/final`, at
 most FINAL_WAIT s; without a recorder, once DDS has it acknowledged). No callback blocks; the
 loop is driven by message arrivals.
@@ -88,7 +89,8 @@ class IntegratorNode(Node):
         self._ready_since = None
         self._status_at = 0.0
         self._watchdog_hold = False
-        self._receipts = receipts.ReceiptGate()  # a watchdog hold's answers, until recorded
+        self._receipts = receipts.ReceiptGate()  # a gated specimen's answers, until recorded
+        self._writers = None  # answer topic -> writers matched at the last tick, once started
         self._wait_for = [n.strip() for n in params['wait_for_nodes'].split(',') if n.strip()]
         # Recorder gate: step n + 2 is sent only once the recorder has committed step n.
         self._committed = None if 'recorder' in self._wait_for else float('inf')
@@ -183,12 +185,21 @@ class IntegratorNode(Node):
         return on_pressure
 
     def _offer(self, topic: str, msg, deliver) -> None:
-        """An answer on a topic gated since a watchdog hold (a rig-side node was lost, maybe
-        restarted): delivered once the recorder has reported it, by its step and header stamp,
-        and every gated topic of its specimen has such an answer (airspring_core.receipts)."""
+        """An answer on a gated topic (since a watchdog hold, or a new writer seen while the
+        test was paused or held: a rig-side node was lost, maybe restarted): delivered once
+        the recorder has reported it, by its step and header stamp, and every gated topic of
+        its specimen has such an answer (airspring_core.receipts). Kept while the test runs,
+        it holds the test at once: the recorder reports what it has recorded while the test
+        holds."""
         key = (msg.step, stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec))
-        for due in self._receipts.offer(topic, key, deliver):
-            due()
+        due = self._receipts.offer(topic, key, deliver)
+        if not due and self.loop.state == loop.RUNNING:
+            self.loop.hold(f'the recorder has not reported recording the answer of step '
+                           f'{msg.step} on {topic}; holding until it does')
+            self.get_logger().warn(self.loop.reason)
+            self._publish_status()
+        for answer in due:
+            answer()
 
     def _on_receipts(self, msg: String) -> None:
         try:
@@ -368,8 +379,11 @@ class IntegratorNode(Node):
             self._finished()
 
     def _finished(self) -> None:
+        kept = self._receipts.deferred
         self.get_logger().info(f'test {loop.STATE_NAMES[self.loop.state]}: {self.loop.reason}; '
-                               f'{self.loop.ignored} ignored messages')
+                               f'{self.loop.ignored} ignored messages' + (
+                                   f'; {kept} answers kept until the recorder had them'
+                                   if kept else ''))
         self.finished = True
 
     # ----- timer: autostart and watchdog -----------------------------------------------------
@@ -414,6 +428,33 @@ class IntegratorNode(Node):
                     if rec.get(self.resolve_topic_name(t), 0) < n]
         return out
 
+    def _watch_writers(self, state: int) -> None:
+        """A writer that appears on a specimen's answer topic while the test is paused or held
+        (its rig-side node restarted meanwhile: no watchdog hold gates a pause or a limit's
+        hold, nor a specimen that a watchdog hold does not await) gates that specimen as a
+        watchdog hold does: its answers are taken only once the recorder has recorded them
+        (airspring_core.receipts; an answer kept once the test runs again holds it until the
+        recorder reports it). A writer counted by the subscription's match count, read every
+        tick: a new writer that matches in the tick in which a killed one's lease ends (20 s
+        after the kill) is not seen. While the test runs a new writer gates nothing: a node
+        lost then brings a watchdog hold, unless it is back between two steps (a long `delay`,
+        or a command held back for the recorder), and a stranger's writer must not stall the
+        test."""
+        counts = {}
+        for j, topics in enumerate(self._answer_topics):
+            subs = (self._reaction_subs[j], self._pressure_subs[j])
+            counts.update(zip(topics, (sub.get_publisher_count() for sub in subs)))
+        if self._writers is not None:
+            for j, topics in enumerate(self._answer_topics):
+                new = [t for t in topics if counts[t] > self._writers[t]]
+                if new and state in (loop.PAUSED, loop.HOLDING) and \
+                        not self._receipts.gates(topics[0]):
+                    self._receipts.hold(j, topics)
+                    self.get_logger().warn(
+                        f'a new writer on {", ".join(new)}: answers on {", ".join(topics)} '
+                        f'are taken once the recorder has them')
+        self._writers = counts
+
     def _on_report(self, msg: String) -> None:
         try:
             report = topology.read_report(msg.data)
@@ -428,6 +469,8 @@ class IntegratorNode(Node):
             self._maybe_finished()
             return
         state = self.loop.state
+        if state != loop.IDLE and 'recorder' in self._wait_for:
+            self._watch_writers(state)
         if state in (loop.IDLE, loop.PAUSED, loop.HOLDING) and now - self._status_at > 1.0:
             self._publish_status()  # heartbeat: a monitor joining now learns the state
         if state == loop.IDLE and self.params['autostart']:
@@ -460,11 +503,7 @@ class IntegratorNode(Node):
         waited = now - self._sent_at
         total = now - self._held_since
         if total > self.params['abort_timeout']:
-            unrecorded = sorted(self._receipts.held)  # answered, never reported recorded
-            what = f'no measurement for step {self.loop.command.step}' if not unrecorded else \
-                (f'the recorder has not recorded an answer of step {self.loop.command.step} '
-                 f'on {", ".join(unrecorded)}')
-            self.loop.abort(f'watchdog: {what} in {total:.1f} s (abort_timeout '
+            self.loop.abort(f'watchdog: {self._unanswered()} in {total:.1f} s (abort_timeout '
                             f'{self.params["abort_timeout"]} s)')
             self.loop.trip = loop.LimitTrip(self.loop.command.step, 'abort_timeout', total,
                                             self.params['abort_timeout'], False, self.loop.reason)
@@ -472,15 +511,24 @@ class IntegratorNode(Node):
         elif waited > self.params['step_timeout']:
             if state == loop.RUNNING:
                 self._watchdog_hold = True
+                what = self._unanswered()  # (before the gate: a new writer's answers kept)
                 if 'recorder' in self._wait_for:  # a restarted node's answers: recorded first
                     for j, _, _ in self.loop.missing():
                         self._receipts.hold(j, self._answer_topics[j])
-                self.loop.hold(f'watchdog: no measurement for step {self.loop.command.step} in '
-                               f'{waited:.1f} s; holding and re-sending')
+                self.loop.hold(f'watchdog: {what} in {waited:.1f} s; holding and re-sending')
                 self.get_logger().warn(self.loop.reason)
                 self._publish_status()
             # idempotent: a rig answers a repeat, never re-applies; only unanswered specimens
             self._send(self.loop.command, self.loop.missing())
+
+    def _unanswered(self) -> str:
+        """What the awaited step lacks, for the watchdog: no measurement, or answers kept that
+        the recorder has not reported recording (airspring_core.receipts)."""
+        held = self._receipts.held
+        if not held:
+            return f'no measurement for step {self.loop.command.step}'
+        return 'the recorder has not reported recording ' + ', '.join(
+            f'the answer of step {step} on {t}' for t, (step, _) in sorted(held.items()))
 
     # ----- services --------------------------------------------------------------------------
     def _service(self, response, action):
