@@ -88,7 +88,6 @@ class IntegratorNode(Node):
         self._sent_step = None
         self._ready_since = None
         self._status_at = 0.0
-        self._watchdog_hold = False
         self._receipts = receipts.ReceiptGate()  # a gated specimen's answers, until recorded
         self._writers = None  # answer topic -> writers matched at the last tick, once started
         self._wait_for = [n.strip() for n in params['wait_for_nodes'].split(',') if n.strip()]
@@ -246,7 +245,6 @@ class IntegratorNode(Node):
     def _after(self, command) -> None:
         """Publish what the loop decided after a message or an operator action."""
         if command is not None:
-            self._watchdog_hold = False
             self._publish_status(self._send_gated(command))
         elif self.loop.last is not None and self.loop.command is not None and \
                 self.loop.last.step == self.loop.command.step:
@@ -510,7 +508,6 @@ class IntegratorNode(Node):
             self._after(None)
         elif waited > self.params['step_timeout']:
             if state == loop.RUNNING:
-                self._watchdog_hold = True
                 what = self._unanswered()  # (before the gate: a new writer's answers kept)
                 if 'recorder' in self._wait_for:  # a restarted node's answers: recorded first
                     for j, _, _ in self.loop.missing():
