@@ -73,6 +73,54 @@ def test_a_reaction_the_recorder_missed_is_the_force_the_integrators_status_comm
     assert missing_steps(read_bag(tmp_path / 'aborted')) == {}
 
 
+def test_a_step_committed_before_a_limits_hold_or_abort_is_checked_in_a_namespace_too(tmp_path):
+    """README, exit code 1: "the bag lacks a committed step's command or reaction". The step
+    committed last before a limit's HOLDING or ABORTED status (a trip on the next step's
+    proposal, or on the energy balance after the step) has no RUNNING status of its own: the
+    limit's status carries it. A force over its limit leaves its step uncommitted, and the
+    status carries the step before. A graph run in a namespace (``__ns:=/cell2``) records its
+    topics there, and is checked as the root namespace is."""
+    import airspring_ros
+    from airspring_msgs.msg import DisplacementCommand, ReactionMeasurement
+    from airspring_msgs.msg import TestStatus as Status  # not "Test*": pytest would collect it
+    from rclpy.serialization import serialize_message
+
+    from airspring_core import topology
+    from airspring_integrator.bag import BagWriter, read_bag
+    from airspring_integrator.bag.specimens import missing_steps
+
+    stamps = iter(range(10**18, 10**18 + 1000))
+
+    def bag(name, namespace, end, lost):
+        """Steps 0..5 answered, a RUNNING status for steps 0..4 (sent with the next step's
+        command), then `end` (state, step); the reaction of step `lost` not recorded."""
+        with BagWriter(tmp_path / name) as writer:
+            def put(topic, msg):
+                writer.write(f'{namespace}/{topic}', topology.TOPIC_TYPES[topic],
+                             airspring_ros.qos(topology.TOPIC_QOS[topic]), next(stamps),
+                             serialize_message(msg))
+            for n in range(6):
+                put('displacement_command', DisplacementCommand(step=n, stroke=n * 1e-3))
+                if n:
+                    put('status', Status(state=Status.STATE_RUNNING, step=n - 1))
+                if n != lost:
+                    put('reaction', ReactionMeasurement(step=n, stroke=n * 1e-3, force=1.0))
+            put('status', Status(state=end[0], step=end[1], reason='a limit'))
+        return missing_steps(read_bag(tmp_path / name))
+
+    held, aborted = (Status.STATE_HOLDING, 5), (Status.STATE_ABORTED, 5)
+    for namespace in ('', '/cell2'):
+        tag = namespace.strip('/') or 'root'
+        # step 5 committed, then a trip on step 6's proposal: its reaction is missing
+        assert bag(f'{tag}-held', namespace, held, lost=5) == {'': [5]}
+        assert bag(f'{tag}-aborted', namespace, aborted, lost=5) == {'': [5]}
+        # an earlier step's hole, found in the namespace as at the root
+        assert bag(f'{tag}-hole', namespace, aborted, lost=2) == {'': [2]}
+        # step 5's force over its limit: step 5 not committed, the status carries step 4
+        assert bag(f'{tag}-force', namespace, (Status.STATE_ABORTED, 4), lost=5) == {}
+        assert bag(f'{tag}-whole', namespace, held, lost=None) == {}
+
+
 def test_live_view_sends_non_finite_floats_as_null():
     """docs/live-view.md: "Non-finite floats are sent as `null`" (the channels' JSON)."""
     import json

@@ -79,23 +79,25 @@ def _by_step(messages) -> dict:
 def missing_steps(record, specimens: Sequence[str] = ('',)) -> dict:
     """The steps the integrator committed whose command or reaction of a specimen the bag
     lacks: {specimen: [step, ...]}, only for the specimens that lack any; empty for a record
-    that holds every committed step of every specimen. A step is committed when a RUNNING,
-    PAUSED or DONE status of it is in the bag (the integrator publishes one once every answer
-    of the step is in), and step 0 only when a later step is: before step 0 is answered, the
-    integrator's statuses (the start's, an operator's pause) carry step 0 too. (A step that
-    went on to a limit's HOLDING or ABORTED status is not counted.) `record` a BagRecord
-    (:func:`as_record`); `specimens` as the test names them (('',): the SDOF's
-    un-namespaced topics).
+    that holds every committed step of every specimen.
+
+    A step is committed when a status of it other than IDLE is in the bag: the integrator's
+    status carries the last step it committed, whatever the state (a limit's HOLDING or
+    ABORTED after a committed step carries that step; a force over its limit or an unsettled
+    pressure leaves the step uncommitted, and the status carries the one before). Step 0 counts
+    only when a later step does: before step 0 is answered, the statuses (the start's, an
+    operator's pause, an abort) carry step 0 too. Topics are found as
+    :meth:`BagRecord.topic` finds them, so a graph run in a namespace (``__ns:=/cell2``) is
+    checked as well. `record` a BagRecord (:func:`as_record`); `specimens` as the test names
+    them (('',): the SDOF's un-namespaced topics).
     """
-    done = (TestState.RUNNING, TestState.PAUSED, TestState.DONE)
-    committed = {int(m.step) for _, m in record.topics.get('/' + topology.STATUS, [])
-                 if m.state in done}
+    committed = {int(m.step) for _, m in record.topic(topology.STATUS)
+                 if m.state != TestState.IDLE}
     if committed and max(committed) == 0:
         committed.clear()
     out = {}
     for s in specimens:
-        held = [{int(m.step) for _, m in
-                 record.topics.get('/' + topology.specimen_topic(s, n), [])}
+        held = [{int(m.step) for _, m in record.topic(topology.specimen_topic(s, n))}
                 for n in (topology.DISPLACEMENT_COMMAND, topology.REACTION)]
         lacking = sorted(committed - set.intersection(*held))
         if lacking:
