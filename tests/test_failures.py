@@ -136,7 +136,107 @@ def test_too_little_free_space_is_refused_with_the_figures(tmp_path, mount):
     line = one_line_error(out.stderr)
     need = expected_bag_bytes(200)
     assert f'{need} needed (200 steps x {BAG_BYTES_PER_STEP} bytes/step' in line, line
-    assert os.listdir(small) == ['.bag.lock']  # the bag lock only (kept: see run.BagLock)
+    assert os.listdir(small) == []  # refused before the bag's lock file is made
+
+
+def tree(root: pathlib.Path) -> list:
+    """Every path under `root`, hidden files too, relative and sorted."""
+    return sorted(str(p.relative_to(root)) for p in root.rglob('*'))
+
+
+def test_a_refused_run_leaves_no_run_directory_lock_file_or_parent_directory(tmp_path):
+    """Bad input found before anything started creates nothing: not the run directory, not
+    the bag's lock file, not the bag's parent directories (README, exit code 2)."""
+    (tmp_path / 'afile').write_text('')
+    (tmp_path / 'emptydir').mkdir()
+    (tmp_path / 'notabag').mkdir()
+    (tmp_path / 'notabag' / 'bag.db3').write_text('not a database\n')
+    before = tree(tmp_path)
+    refusals = [
+        (('--case', 'full-car-bump', '--backend', 'fl=hw,fr=hw,rl=hw,rr=hw', '--compose'),
+         '--compose: no corner of this test is simulated'),
+        (('--case', CASE, '--backend', 'replay', '--bag', 'emptydir'),
+         'emptydir is not a bag'),
+        (('--case', CASE, '--backend', 'replay', '--bag', 'notabag', '--run-dir', 'r'),
+         'notabag/bag.db3 is unreadable'),
+        (('--case', CASE, '--set', 'duration=1e6', '--set', 'dt=1e-6', '--bag', 'new/sub/bag'),
+         'not enough free space for the bag in new/sub'),
+        (('--case', CASE, '--set', 'duration=1e6', '--set', 'dt=1e-6'),
+         'not enough free space for the bag in runs/'),
+        (('--case', CASE, '--bag', 'afile'),
+         'bag path (not a directory) afile already exists'),
+        (('--case', CASE, '--bag', 'emptydir'), 'bag directory emptydir already exists'),
+        (('--case', CASE, '--bag', ''), "--bag '' names no directory"),
+    ]
+    for args, reason in refusals:
+        out = airspring('run', *args, cwd=tmp_path)
+        assert out.returncode == 2, (args, out.stderr)
+        assert reason in one_line_error(out.stderr), (args, out.stderr)
+        assert tree(tmp_path) == before, (args, tree(tmp_path))
+
+
+def test_a_batch_whose_bags_do_not_fit_together_is_refused_before_its_first_test(tmp_path,
+                                                                                   mount):
+    """`airspring batch` checks every test before the first starts, the free space of all
+    their bags too (each is kept): one 200-step bag of 4.35 MB fits in 6 MB, two do not."""
+    small = mount('6m')
+    need = expected_bag_bytes(200)
+    assert need < 6 * 2**20 < 2 * need
+    one = airspring('batch', '--case', CASE, '--vary', 'damping=100,200', '--out',
+                    str(small / 'b'), cwd=tmp_path)
+    assert one.returncode == 2 and one.stderr.count('\n') == 1, one.stderr
+    assert f'not enough free space for the bags of the 2 tests in {small / "b"}' in one.stderr
+    assert f'{2 * need} needed (400 steps in all)' in one.stderr
+    assert os.listdir(small) == []
+    big = airspring('batch', '--case', CASE, '--set', 'duration=1e6', '--set', 'dt=1e-6',
+                    '--out', 'b', cwd=tmp_path)
+    assert big.returncode == 2 and big.stderr.count('\n') == 1, big.stderr
+    assert 'test 001-paper-step-10kN: not enough free space for the bag' in big.stderr
+    assert sorted(os.listdir(tmp_path)) == [small.name]
+
+
+def test_argument_errors_are_one_line_naming_the_option_and_the_value(tmp_path):
+    """argparse's own errors (a value of the wrong type, an unknown option or command, a
+    missing argument) are one line with where to read the usage, exit 2; a TCP port out of
+    range is one of them, where the device simulator's bind raised a traceback."""
+    cases = [
+        (('curve', '--stroke', 'abc'),
+         "airspring curve: error: argument --stroke: invalid float value: 'abc' "
+         '(airspring curve --help)'),
+        (('batch', '--jobs', 'x'), "argument --jobs: invalid int value: 'x'"),
+        (('run', '--live', 'abc'), "argument --live: invalid int value: 'abc'"),
+        (('device-sim', '--port', '70000'),
+         'airspring device-sim: error: argument --port: a TCP port must be 0..65535, got 70000'),
+        (('device-sim', '--port', '-1'), 'a TCP port must be 0..65535, got -1'),
+        (('replay',), 'the following arguments are required: BAG'),
+        (('frobnicate',), "argument COMMAND: invalid choice: 'frobnicate'"),
+        (('simulate', '--bogus'), 'unrecognized arguments: --bogus (airspring --help)'),
+    ]
+    for args, text in cases:
+        out = airspring(*args, cwd=tmp_path)
+        assert out.returncode == 2, (args, out.stderr)
+        assert out.stderr.count('\n') == 1 and text in out.stderr, (args, out.stderr)
+    sim = subprocess.run([str(executable('airspring_hw_bridge', 'device_sim')), '--port',
+                          '65536'], capture_output=True, text=True, timeout=60)
+    assert sim.returncode == 2 and sim.stderr == (
+        'device_sim: error: argument --port: a TCP port must be 0..65535, got 65536 '
+        '(device_sim --help)\n'), sim.stderr
+    assert os.listdir(tmp_path) == []
+
+
+def test_the_case_and_resume_from_are_not_parameters_to_set(tmp_path):
+    """`--set case=...` only relabelled another case's test, and `--vary resume_from=...`
+    passed the batch's checks and failed in the integrator: both are refused in one line."""
+    out = airspring('simulate', '--case', CASE, '--set', 'case=paper-numatics', cwd=tmp_path)
+    assert out.returncode == 2
+    assert '--set case=paper-numatics: the case is chosen with --case' in one_line_error(
+        out.stderr)
+    out = airspring('batch', '--case', CASE, '--vary', 'resume_from=x', '--out', 'b',
+                    cwd=tmp_path)
+    assert out.returncode == 2
+    assert 'resume_from=x: a test is resumed with `airspring run --resume BAG`' in \
+        one_line_error(out.stderr)
+    assert os.listdir(tmp_path) == []
 
 
 def test_bag_bytes_per_step_is_what_a_run_writes(tmp_path):

@@ -36,7 +36,8 @@ from typing import Callable, Optional, Sequence
 
 from airspring_integrator import config
 from airspring_integrator.processes import NodeProcess, stop_all
-from airspring_integrator.run import _default_dir, prepare
+from airspring_integrator.run import (_default_dir, check_space, expected_bag_bytes,
+                                      free_space, prepare)
 
 # Summary entries that are not figures of the test (the series, paths, lists).
 NOT_FIGURES = ('series', 'bag', 'run_dir', 'test_id', 'limit_events', 'restarts', 'case',
@@ -133,13 +134,20 @@ def check(tests: Sequence[Planned], common: Sequence[str], vary: Sequence[tuple]
         raise BatchError(f'{both[0]} is given in both --set and --vary; give it in one')
     if out.exists():
         raise BatchError(f'batch directory {out} already exists (refusing to overwrite)')
+    steps = []
     for t in tests:
         try:
             params = config.test_parameters(t.case, t.sets(common))
             prepare(params, None, 'sim', str(out / t.name))
+            steps.append(int(round(params['duration'] / params['dt'])))
+            check_space(out / t.name / 'bag', steps[-1])
         except (ValueError, OSError) as exc:
             text = ' '.join(str(exc).split())
             raise BatchError(f'test {t.name}: {text}') from None
+    need, free = sum(expected_bag_bytes(n) for n in steps), free_space(out)
+    if free < need:  # every test's bag is kept
+        raise BatchError(f'not enough free space for the bags of the {len(tests)} tests in '
+                         f'{out}: {free} bytes free, {need} needed ({sum(steps)} steps in all)')
 
 
 def default_dir() -> pathlib.Path:

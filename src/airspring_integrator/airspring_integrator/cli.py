@@ -36,6 +36,7 @@ try:  # noqa: E402 (after the signal handler on purpose)
 
     import numpy as np
 
+    from airspring_core.arguments import ArgumentParser, port
     from airspring_integrator import config
     from airspring_core.experiment import Experiment, spring_from
     from airspring_core.response import response_figures
@@ -432,7 +433,7 @@ def cmd_rate(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='airspring',
         description='Pseudo-dynamic tests of air springs: static curves, numerical simulation '
                     'and (with the ROS 2 graph) runs on a simulated or real rig.')
@@ -598,7 +599,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--set', action='append', metavar='KEY=VALUE',
                    help='override a parameter (repeatable), SI units')
     p.add_argument('--host', default='127.0.0.1', help='address to listen on (default loopback)')
-    p.add_argument('--port', type=int, default=5020, help='TCP port (default 5020; 0 = any free '
+    p.add_argument('--port', type=port, default=5020, help='TCP port (default 5020; 0 = any free '
                    'port, printed at start)')
     p.add_argument('--map', metavar='FILE', help='register map YAML (default: the packaged map)')
     p.add_argument('--fault', action='append', metavar='KIND[:KEY=VALUE,...]',

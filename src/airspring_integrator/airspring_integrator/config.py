@@ -119,6 +119,15 @@ def read_case(name: str) -> dict:
     return values
 
 
+# Parameters that a `--set` item (or a batch's `--vary`) must not give, and why.
+NOT_SET = {
+    'case': 'the case is chosen with --case (a name or a case YAML file); its name is not a '
+            'parameter (setting it would only relabel another case\'s test)',
+    'resume_from': 'a test is resumed with `airspring run --resume BAG`, which takes every '
+                   'other parameter from that bag',
+}
+
+
 def parse_sets(items: Sequence[str]) -> dict:
     """`KEY=VALUE` strings -> typed values, checked against the parameter table."""
     out = {}
@@ -134,6 +143,8 @@ def parse_sets(items: Sequence[str]) -> dict:
             continue
         if key not in PARAMETERS:
             raise ValueError(f'unknown parameter {key!r} in --set{did_you_mean(key)}')
+        if key in NOT_SET:
+            raise ValueError(f'--set {key}={text}: {NOT_SET[key]}')
         out[key] = PARAMETERS[key].parse(text)
     if per_specimen:
         out['specimen_parameters'] = json.dumps(per_specimen, sort_keys=True)

@@ -5,7 +5,6 @@ recorded topic, with the recorded inter-message timing divided by `rate`, each t
 from `topology.RECORDED_TOPICS` (topics not listed there: reliable, volatile, depth 10).
 """
 
-import argparse
 import os
 import sys
 import time
@@ -16,6 +15,7 @@ from rclpy.duration import Duration
 from rclpy.qos import QoSProfile
 from rclpy.utilities import remove_ros_args
 
+from airspring_core.arguments import ArgumentParser
 from airspring_integrator.bag import find_topic, read_raw
 from airspring_integrator.recorder_node import message_class
 from airspring_core.topology import RECORDED_TOPICS
@@ -134,7 +134,7 @@ def with_live_view(live: tuple, play) -> int:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Console script: `replay BAG [--rate X] [--topics T ...] [--ros-args ...]`."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = argparse.ArgumentParser(prog='replay', description='Replay an airspring test bag.')
+    parser = ArgumentParser(prog='replay', description='Replay an airspring test bag.')
     parser.add_argument('bag', metavar='BAG', help='bag directory')
     parser.add_argument('--rate', type=float, default=1.0, help='playback rate (default 1.0)')
     parser.add_argument('--topics', nargs='+', metavar='T', help='only these topics')

@@ -136,13 +136,11 @@ def whole_test_specimens(nodes: list):
     return {corner: list(members[0][3]) for corner, members in corners.items()}
 
 
-def replay_table(source_bag, path: pathlib.Path) -> pathlib.Path:
-    """Write the force and pressure recorded at each commanded stroke of `source_bag`."""
+def replay_table(rec, path: pathlib.Path) -> pathlib.Path:
+    """Write the force and pressure recorded at each commanded stroke of `rec` (the replayed
+    bag's bag.series.BagSeries)."""
     import csv
 
-    from airspring_integrator.bag import bag_series
-
-    rec = bag_series(source_bag)
     with open(path, 'w', newline='') as f:
         w = csv.writer(f)
         w.writerow(['stroke_m', 'force_N', 'pressure_gauge_Pa'])
@@ -223,6 +221,9 @@ def prepare(params: dict, bag: Optional[str], backend: str, run_dir: Optional[st
     """
     if '=' not in backend and backend not in BACKENDS:
         raise PreflightError(f'unknown backend {backend!r} (known: {", ".join(BACKENDS)})')
+    if bag is not None and not bag.strip():
+        raise PreflightError(f'--bag {bag!r} names no directory; leave --bag out for '
+                             'runs/<case>-<timestamp>/bag, or give a directory')
     if bag is not None and bag.strip().lower() in NO_BAG:
         raise PreflightError(f'--bag {bag}: a test cannot run without a bag (its report, replay '
                              'and --resume are read from it); leave --bag out for '
@@ -270,10 +271,25 @@ def _refuse_simulated_gas_on_hw(params: dict, backend: str) -> None:
                                  'specimen_gas=imposed there')
 
 
+def free_space(directory: pathlib.Path) -> int:
+    """Free bytes on the file system of `directory`, or of its nearest existing ancestor when it
+    is still to be made (nothing is made before every check has passed)."""
+    return shutil.disk_usage(_nearest_existing(directory)).free
+
+
+def _nearest_existing(directory) -> pathlib.Path:
+    """`directory`, or its nearest ancestor that exists (the rest is made only once every check
+    has passed)."""
+    where = pathlib.Path(directory)
+    while not where.exists() and where != where.parent:
+        where = where.parent
+    return where
+
+
 def check_space(bag_path: pathlib.Path, n_steps: int) -> None:
     """PreflightError when the bag's file system has less free space than the bag needs."""
     need = expected_bag_bytes(n_steps)
-    free = shutil.disk_usage(bag_path.parent).free
+    free = free_space(bag_path.parent)
     if free < need:
         raise PreflightError(f'not enough free space for the bag in {bag_path.parent}: '
                              f'{free} bytes free, {need} needed ({n_steps} steps x '
@@ -638,7 +654,15 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
     if compose and '=' not in backend and backend not in topology.COMPOSED:
         raise PreflightError(f'--compose runs the nodes of the {" and ".join(topology.COMPOSED)}'
                              f' backends in one process; the {backend} backend has none')
+    if compose:
+        _refuse_compose_without_simulated_corner(params, backend)
     n_steps = int(round(params['duration'] / params['dt']))
+    # What can still be refused is refused before anything is made (a run directory, a lock
+    # file, the bag's parent directories): the bag's place and free space, the bag to replay.
+    _refuse_existing_bag(bag_path)
+    _refuse_unwritable(bag_path.parent)
+    check_space(bag_path, n_steps)
+    replayed = _replayed_series(bag) if backend == 'replay' else None
     in_run_dir = bag_path == out / 'bag'
     exact = run_dir is not None
     if in_run_dir:  # the default bag: in a run directory of its own, made atomically
@@ -646,16 +670,68 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
         bag_path = out / 'bag'
     lock = BagLock(bag_path)
     try:
-        if bag_path.exists():
-            raise PreflightError(f'bag directory {bag_path} already exists (refusing to '
-                                 'overwrite)')
-        check_space(bag_path, n_steps)
+        _refuse_existing_bag(bag_path)  # again, under the lock: another run may have made it
         if not in_run_dir:
             out = _make_run_dir(out, exact)
-        return _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env,
+        return _run_graph(params, backend, replayed, out, bag_path, lock, quiet, extra_env,
                           resume_last_step, n_steps, reportmod, live, compose, plot)
     finally:
         lock.release()
+
+
+def _refuse_existing_bag(bag_path: pathlib.Path) -> None:
+    """PreflightError when `bag_path` exists: in use by another run (its lock is held), or
+    there already (a bag, a file)."""
+    if not (bag_path.exists() or bag_path.is_symlink()):
+        return
+    lock = bag_path.parent / f'.{bag_path.name}.lock'
+    try:
+        fd = os.open(lock, os.O_RDWR)  # (an existing lock only: nothing is made here)
+    except OSError:
+        fd = -1
+    if fd >= 0:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise PreflightError(f'bag {bag_path} is in use by another run (lock {lock} '
+                                 'is held)') from None
+        finally:
+            os.close(fd)
+    what = 'directory' if bag_path.is_dir() else 'path (not a directory)'
+    raise PreflightError(f'bag {what} {bag_path} already exists (refusing to overwrite)')
+
+
+def _refuse_unwritable(directory: pathlib.Path) -> None:
+    """PreflightError when the bag's directory (or, still to be made, its nearest existing
+    ancestor) cannot be written."""
+    where = _nearest_existing(directory)
+    if os.statvfs(where).f_flag & os.ST_RDONLY:
+        reason = 'Read-only file system'
+    elif not os.access(where, os.W_OK | os.X_OK):
+        reason = 'Permission denied'
+    else:
+        return
+    raise PreflightError(f'bag directory {directory} is not writable: {reason}')
+
+
+def _refuse_compose_without_simulated_corner(params: dict, backend: str) -> None:
+    """PreflightError for `--compose` of a test of several specimens none of which is
+    simulated: only simulated corners are composed."""
+    corners = _corners(specimen_nodes(params, backend))
+    if '' not in corners and not any(_simulated(m) for m in corners.values()):
+        raise PreflightError(f'--compose: no corner of this test is simulated (--backend '
+                             f'{backend}); corners on hw keep a process per node, so run it '
+                             'without --compose')
+
+
+def _replayed_series(source_bag):
+    """The recorded test the replay backend plays back (bag.series.BagSeries); a PreflightError
+    naming the bag when it cannot be read."""
+    from airspring_integrator.bag import bag_series
+    try:
+        return bag_series(source_bag)
+    except (ValueError, OSError) as exc:
+        raise PreflightError(' '.join(str(exc).split()) or type(exc).__name__) from None
 
 
 def _import_plots_early():
@@ -701,11 +777,12 @@ def _make_run_dir(out: pathlib.Path, exact: bool = False) -> pathlib.Path:
                                  f'{exc.strerror}') from None
 
 
-def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resume_last_step,
-               n_steps, reportmod, live=None, compose=False, plot=True) -> dict:
+def _run_graph(params, backend, replayed, out, bag_path, lock, quiet, extra_env,
+               resume_last_step, n_steps, reportmod, live=None, compose=False,
+               plot=True) -> dict:
     node_args = {}
     if backend == 'replay':
-        table = replay_table(bag, out / 'replay_table.csv')
+        table = replay_table(replayed, out / 'replay_table.csv')
         node_args['replay_rig'] = ['-p', f'replay_table:={table}']
     # The test's id and secret, readable by this user only; the nodes get the file's path.
     auth.write_credentials(out / 'test.secret', auth.new_credentials())
@@ -733,10 +810,6 @@ def _run_graph(params, backend, bag, out, bag_path, lock, quiet, extra_env, resu
     record_in_process = compose and not specimens and backend in topology.COMPOSED_RECORDED
     # ... and for several specimens, all simulated, the whole test is one process as well (each
     # corner's nodes in its namespace: composed.SPECIMENS_OPTION).
-    if compose and specimens and not any(_simulated(m) for m in _corners(nodes).values()):
-        raise PreflightError(f'--compose: no corner of this test is simulated (--backend '
-                             f'{backend}); corners on hw keep a process per node, so run it '
-                             'without --compose')
     corners = whole_test_specimens(nodes) if compose and specimens else None
     integrator_args = []
     if corners is not None:

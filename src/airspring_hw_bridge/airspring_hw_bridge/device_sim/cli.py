@@ -14,14 +14,14 @@ DEVICE_PARAMETERS = table_by_name(SPRING_PARAMETERS, RIG_PARAMETERS, REGULATOR_P
 def main(argv=None) -> int:
     """The `device_sim` executable (`airspring device-sim --case ...` resolves a case into
     `--set` items and runs this); a bad argument is one line on stderr and exit code 2."""
-    import argparse
+    from airspring_core.arguments import ArgumentParser, port
 
-    ap = argparse.ArgumentParser(prog='device_sim', description='Modbus TCP simulator of the '
+    ap = ArgumentParser(prog='device_sim', description='Modbus TCP simulator of the '
                                  'test machine and the pressure regulator (docs/hardware.md)')
     ap.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
                     help='spring, rig, regulator or hw parameter (repeatable), SI units')
     ap.add_argument('--host', default='127.0.0.1', help='address to listen on')
-    ap.add_argument('--port', type=int, default=DEFAULT_PORT, help='TCP port (0 = any free)')
+    ap.add_argument('--port', type=port, default=DEFAULT_PORT, help='TCP port (0 = any free)')
     ap.add_argument('--map', metavar='FILE', help='register map YAML (default: the packaged map)')
     ap.add_argument('--fault', action='append', default=[], metavar='KIND[:KEY=VALUE,...]',
                     help='fault switch (repeatable): drop, freeze, nan, value, slow')
