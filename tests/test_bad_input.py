@@ -5,6 +5,7 @@ config.PARAMETERS; the `airspring` executable for bad command lines (one line on
 """
 
 import math
+import os
 import re
 import string
 import subprocess
@@ -435,9 +436,54 @@ def assert_one_line_exit_2(out, *expect):
      ('no-such-bag',)),
     (('run', '--case', 'paper-step-10kN', '--backend', 'replay'), ('--bag',)),
     (('run', '--case', 'paper-step-10kN', '--backend', 'nope'), ('backend',)),
+    (('curve', '--case', 'paper-fig5-adiabatic', '--stroke', '0.2'),
+     ("--stroke 0.2 m is beyond the membrane model's largest stroke, 0.1 m",)),
+    (('curve', '--case', 'paper-fig5-adiabatic', '--set', 'curve_stroke=10'),
+     ('curve_stroke = 10 m is beyond',)),
+    (('simulate', '--case', 'paper-step-10kN', '--set', 'specimen_parameters={bad json'),
+     ("specimen_parameters must be a JSON object {specimen: {parameter: value}}, got "
+      "'{bad json'",)),
+    (('run', '--case', 'paper-step-10kN', '--set', 'specimen_parameters=[1]', '--bag', 'b'),
+     ("specimen_parameters must be a JSON object {specimen: {parameter: value}}, got '[1]'",)),
+    (('simulate', '--case', 'full-car-bump', '--set',
+      'specimen_parameters={"fl": {"hw.port": 70000}}'),
+     ("specimen_parameters: specimen 'fl': hw.port must be <= 65535, got 70000",)),
+    (('simulate', '--case', 'full-car-bump', '--set', 'fl.hw.port=70000'),
+     ('--set fl.hw.port=70000: hw.port must be <= 65535, got 70000',)),
+    (('simulate', '--case', 'paper-step-10kN', '--set', 'pause_at_step=1.5'),
+     ("pause_at_step must be an integer, got '1.5'",)),
+    (('simulate', '--case', 'paper-step-10kN', '--csv', '/nonexistent/x.csv'),
+     ('--csv /nonexistent/x.csv: directory /nonexistent does not exist',)),
+    (('simulate', '--case', 'paper-step-10kN', '--plot', 'x.txt'),
+     ('--plot x.txt: .txt is not a plot format (give one of .eps,',)),
+    (('curve', '--case', 'paper-fig5-adiabatic', '--csv', '.'),
+     ('--csv .: is a directory, not a file',)),
 ])
 def test_bad_command_lines_are_one_line_and_exit_2(tmp_path, args, expect):
     assert_one_line_exit_2(airspring(*args, cwd=tmp_path), *expect)
+    assert os.listdir(tmp_path) == []  # nothing written, not even half an output
+
+
+def test_bad_input_files_are_named_with_what_is_wrong_with_them(tmp_path):
+    """A file where a directory is wanted, a directory where a file is, a case file that is
+    not text, a bag's metadata.yaml with no database: each message says which."""
+    (tmp_path / 'a-file').write_text('hello')
+    (tmp_path / 'dir.yaml').mkdir()
+    (tmp_path / 'bin.yaml').write_bytes(b'\xff\xfe')
+    (tmp_path / 'meta-only').mkdir()
+    (tmp_path / 'meta-only' / 'metadata.yaml').write_text('not: a bag\n')
+    before = sorted(os.listdir(tmp_path))
+    for args, text in (
+            (('run', '--resume', 'a-file'), 'bag a-file is a file, not a bag directory'),
+            (('run', '--case', 'paper-step-10kN', '--backend', 'replay', '--bag', 'a-file'),
+             'bag a-file is a file, not a bag directory'),
+            (('simulate', '--case', 'dir.yaml'), 'case file dir.yaml is a directory'),
+            (('simulate', '--case', 'bin.yaml'),
+             "case file bin.yaml is not UTF-8 text: byte 0 is b'\\xff'"),
+            (('report', 'meta-only'),
+             'meta-only is not a readable bag: it has a metadata.yaml but no .db3 or .mcap')):
+        assert_one_line_exit_2(airspring(*args, cwd=tmp_path), text)
+        assert sorted(os.listdir(tmp_path)) == before, args
 
 
 def test_a_bad_table_csv_is_one_line_naming_the_file_and_exit_2(tmp_path):

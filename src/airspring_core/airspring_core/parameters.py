@@ -72,7 +72,8 @@ class Param:
                 value = int(text) if isinstance(self.default, int) else float(text)
             except ValueError:
                 unit = f' [{self.unit}]' if self.unit else ''
-                raise ValueError(f'{self.name} must be a number{unit}, got {text!r}') from None
+                kind = 'an integer' if isinstance(self.default, int) else 'a number'
+                raise ValueError(f'{self.name} must be {kind}{unit}, got {text!r}') from None
             return self.check(value)
         return self.check(text)
 

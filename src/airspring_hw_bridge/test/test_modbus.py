@@ -202,7 +202,13 @@ def test_faults_parse_and_bad_specs_are_refused():
     assert Fault.parse('value:register=force,value=1e9').value == 1e9
     for bad, msg in (('melt', 'unknown fault'), ('nan', 'needs register'),
                      ('slow', 'needs delay'), ('drop:at_step=x', 'must be a number'),
-                     ('drop:when=3', 'unknown key')):
+                     ('drop:when=3', 'unknown key'),
+                     ('drop:at_step=-5', r'at_step must be an integer >= 0, got -5$'),
+                     ('drop:down=-1', r'down must be > 0 s, finite, got -1.0$'),
+                     ('drop:down=nan', r'down must be > 0 s, finite, got nan$'),
+                     ('drop:duration=-1', r'duration must be > 0 s \(inf: for good\), got -1'),
+                     ('slow:delay=inf', r'delay must be >= 0 s, finite, got inf$'),
+                     ('freeze:register=force,at_time=nan', r'at_time must be >= 0 s, finite')):
         with pytest.raises(ValueError, match=msg):
             Fault.parse(bad)
 

@@ -31,6 +31,7 @@ try:  # noqa: E402 (after the signal handler on purpose)
     import argparse
     import csv
     import math
+    import os
     import pathlib
     import warnings
 
@@ -85,6 +86,12 @@ def cmd_curve(args) -> int:
         extra['curve_increment'] = args.increment
     p = _params(args, extra)
     spring = spring_from(p)
+    top = getattr(spring, 'max_stroke', math.inf)
+    if p['curve_stroke'] > top:
+        given = f'--stroke {args.stroke:g}' if args.stroke is not None else \
+            f'curve_stroke = {p["curve_stroke"]:g}'
+        raise UsageError(f'{given} m is beyond the {p["model"]} model\'s largest stroke, '
+                         f'{top:.6g} m; give a stroke up to {top:.6g} m')
     n = int(math.floor(p['curve_stroke'] / p['curve_increment'] + 1e-9))
     strokes = np.arange(n + 1) * p['curve_increment']
     sol = solve_displacement_controlled(spring, strokes)
@@ -250,7 +257,8 @@ def _print_summary(title: str, summ: dict) -> None:
 
 
 def cmd_run(args) -> int:
-    from airspring_integrator.run import PreflightError, RunError, resume_parameters, run
+    from airspring_integrator.run import (PreflightError, RunError, no_bag_directory,
+                                          resume_parameters, run)
 
     last = None
     try:
@@ -259,7 +267,7 @@ def cmd_run(args) -> int:
                 raise UsageError('--resume takes the parameters recorded in the bag; do not '
                                  'give --case or --set with it')
             if not pathlib.Path(args.resume).is_dir():
-                raise UsageError(f'bag {args.resume} does not exist')
+                raise UsageError(no_bag_directory(args.resume))
             p, last = resume_parameters(args.resume, args.backend, args.bag)
         else:
             p = _params(args)
@@ -611,10 +619,37 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# What matplotlib's savefig writes, by the file's suffix.
+PLOT_FORMATS = ('eps', 'jpeg', 'jpg', 'pdf', 'pgf', 'png', 'ps', 'raw', 'rgba', 'svg', 'svgz',
+                'tif', 'tiff', 'webp')
+
+
+def check_outputs(args) -> None:
+    """A UsageError naming the option when an output file (`--csv`, `--plot FILE`, `--log`)
+    cannot be written, before anything is computed: its directory is missing or not writable,
+    the path is a directory, or a plot's suffix names no format matplotlib writes."""
+    for option in ('csv', 'plot', 'log'):
+        path = getattr(args, option, None)
+        if not isinstance(path, str):  # (batch's --plot is a switch)
+            continue
+        out = pathlib.Path(path)
+        where = out.parent if str(out.parent) else pathlib.Path('.')
+        if out.is_dir():
+            raise UsageError(f'--{option} {path}: is a directory, not a file')
+        if not where.is_dir():
+            raise UsageError(f'--{option} {path}: directory {where} does not exist')
+        if not os.access(where, os.W_OK | os.X_OK):
+            raise UsageError(f'--{option} {path}: directory {where} is not writable')
+        if option == 'plot' and out.suffix.lower().lstrip('.') not in PLOT_FORMATS:
+            raise UsageError(f'--plot {path}: {out.suffix or "no suffix"} is not a plot format '
+                             f'(give one of .{", .".join(PLOT_FORMATS)})')
+
+
 def main(argv=None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
+        check_outputs(args)
         return args.func(args)
     except BaseException as exc:
         if interrupted(exc):  # (e.g. a Ctrl-C while `run` imported rclpy: its nodes are stopped)

@@ -94,7 +94,8 @@ def case_path(name: str) -> pathlib.Path:
     path = pathlib.Path(name)
     if path.suffix in ('.yaml', '.yml'):
         if not path.is_file():
-            raise CaseError(f'case file {name} does not exist')
+            raise CaseError(f'case file {name} is a directory, not a YAML file' if path.exists()
+                            else f'case file {name} does not exist')
         return path
     path = case_dir() / f'{name}.yaml'
     if not path.is_file():
@@ -107,6 +108,11 @@ def read_case(name: str) -> dict:
     path = case_path(name)
     try:
         data = yaml.safe_load(path.read_text())
+    except UnicodeDecodeError as exc:
+        raise CaseError(f'case file {path} is not UTF-8 text: byte {exc.start} is '
+                        f'{exc.object[exc.start:exc.start + 1]!r}') from None
+    except OSError as exc:
+        raise CaseError(f'case file {path} cannot be read: {exc.strerror}') from None
     except yaml.YAMLError as exc:
         raise CaseError(f'case file {path} is not valid YAML: {exc}'.splitlines()[0]) from None
     if not isinstance(data, dict) or not data:
@@ -139,7 +145,11 @@ def parse_sets(items: Sequence[str]) -> dict:
         specimen, _, name = key.partition('.')
         if key not in PARAMETERS and name.startswith('hw.') and name in PARAMETERS:
             # one specimen's hardware bridge (its host, port, ...): run.specimen_nodes
-            per_specimen.setdefault(specimen, {})[name] = PARAMETERS[name].parse(text)
+            try:
+                value = PARAMETERS[name].parse(text)
+            except ValueError as exc:
+                raise ValueError(f'--set {key}={text}: {exc}') from None
+            per_specimen.setdefault(specimen, {})[name] = value
             continue
         if key not in PARAMETERS:
             raise ValueError(f'unknown parameter {key!r} in --set{did_you_mean(key)}')
@@ -149,6 +159,33 @@ def parse_sets(items: Sequence[str]) -> dict:
     if per_specimen:
         out['specimen_parameters'] = json.dumps(per_specimen, sort_keys=True)
     return out
+
+
+def specimen_parameters(params: Mapping) -> dict:
+    """The test's `specimen_parameters`, {specimen: {parameter: value}}, each value checked as
+    the parameter's own; a ValueError naming the parameter and its text when it is not that
+    JSON (the specimens themselves are the test's: run.specimen_nodes checks the names)."""
+    text = params.get('specimen_parameters') or ''
+    if not text.strip():
+        return {}
+    shape = 'a JSON object {specimen: {parameter: value}}'
+    try:
+        own = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f'specimen_parameters must be {shape}, got {text!r}: {exc.msg} at '
+                         f'character {exc.pos}') from None
+    if not isinstance(own, dict) or not all(isinstance(v, dict) for v in own.values()):
+        raise ValueError(f'specimen_parameters must be {shape}, got {text!r}')
+    for name, values in own.items():
+        for key, value in values.items():
+            if key not in PARAMETERS:
+                raise ValueError(f'specimen_parameters: unknown parameter {key!r} of specimen '
+                                 f'{name!r}{did_you_mean(key)}')
+            try:
+                PARAMETERS[key].check(value)
+            except ValueError as exc:
+                raise ValueError(f'specimen_parameters: specimen {name!r}: {exc}') from None
+    return own
 
 
 def did_you_mean(key: str) -> str:
@@ -176,6 +213,7 @@ def validate_experiment(params: Mapping, simulate: bool = True):
     from airspring_core.schemes.newmark import AccuracyWarning, dt_max
 
     check_gas(params)
+    specimen_parameters(params)
     if params['structure'] != 'sdof':  # a vehicle: one specimen per corner (loop, run.py)
         return validate_structure(params)
     if params['scheme'] != 'newmark':
@@ -241,7 +279,9 @@ def test_parameters(case: str = None, sets: Sequence[str] = (),
     values = read_case(case) if case else {}
     values.update(parse_sets(sets))
     values.update(extra or {})
-    return resolve(PARAMETERS, values)
+    params = resolve(PARAMETERS, values)
+    specimen_parameters(params)  # (its JSON, checked by every command that takes the test)
+    return params
 
 
 def write_case(params: Mapping, path: pathlib.Path) -> None:

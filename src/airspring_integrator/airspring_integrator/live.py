@@ -277,7 +277,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 f.write(f'{view.server.port}\n')
         rclpy.spin(node)
     except (ValueError, RuntimeError, OSError) as exc:
-        print(f'live: {" ".join(str(exc).split())}', file=sys.stderr)
+        print(f'live: error: {" ".join(str(exc).split())}', file=sys.stderr)
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

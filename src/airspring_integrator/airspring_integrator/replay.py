@@ -115,20 +115,26 @@ def with_live_view(live: tuple, play) -> int:
     import tempfile
 
     host, port = live
-    ready = os.path.join(tempfile.mkdtemp(prefix='airspring-live-'), 'ready')
+    where = tempfile.mkdtemp(prefix='airspring-live-')
+    ready = os.path.join(where, 'ready')
+    log = open(os.path.join(where, 'live.log'), 'w+')
     view = NodeProcess('airspring_integrator', 'live', ros_args=[
         '-p', f'live_host:={host}', '-p', f'live_port:={port}',
-        '-p', f'live_ready_file:={ready}'], env=dict(os.environ))
+        '-p', f'live_ready_file:={ready}'], env=dict(os.environ), log=log)
     try:
         if not livemod.wait_ready(ready, lambda: view.poll() is not None):
-            print(f'error: the live view did not start on {livemod.url(host, port)} (exit code '
-                  f'{view.poll()})', file=sys.stderr)
-            return 1
+            log.seek(0)
+            why = [ln.split('error: ', 1)[1] for ln in log.read().splitlines()
+                   if 'error: ' in ln]
+            print(f'error: the live view did not start on {livemod.url(host, port)}: '
+                  f'{why[-1] if why else f"exit code {view.poll()}"}', file=sys.stderr)
+            return 2  # nothing was replayed
         print(f'replay: live view {livemod.url(host, port)} (Foxglove WebSocket)',
               file=sys.stderr, flush=True)
         return play()
     finally:
         view.stop()
+        log.close()
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

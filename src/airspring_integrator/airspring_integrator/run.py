@@ -72,7 +72,7 @@ def specimen_nodes(params: dict, backend: str, resume_pressures=None) -> list:
     from airspring_core.loop import specimen_names
     names = specimen_names(params)
     backends = specimen_backends(backend, names)
-    own = json.loads(params.get('specimen_parameters') or '{}')
+    own = config.specimen_parameters(params)
     unknown = sorted(set(own) - set(names))
     if unknown:
         raise PreflightError(f'--set {unknown[0]}.{next(iter(own[unknown[0]]))}: '
@@ -239,7 +239,7 @@ def prepare(params: dict, bag: Optional[str], backend: str, run_dir: Optional[st
         if not bag:
             raise ValueError('--backend replay needs --bag BAG, the recorded test to replay')
         if not pathlib.Path(bag).is_dir():
-            raise FileNotFoundError(f'bag {bag} does not exist')
+            raise FileNotFoundError(no_bag_directory(bag))
         bag = None
     if run_dir is not None:
         out = pathlib.Path(run_dir)
@@ -256,12 +256,20 @@ def prepare(params: dict, bag: Optional[str], backend: str, run_dir: Optional[st
     return out, bag_path  # whether bag_path exists is decided under its lock (see run)
 
 
+def no_bag_directory(bag) -> str:
+    """Why `bag`, given as a recorded test, is none: it does not exist, or is not a
+    directory."""
+    if pathlib.Path(bag).exists():
+        return f'bag {bag} is a file, not a bag directory'
+    return f'bag {bag} does not exist'
+
+
 def _refuse_simulated_gas_on_hw(params: dict, backend: str) -> None:
     """PreflightError for specimen_gas=state on a specimen the hw backend serves: only the sim
     bellows simulates the air; a real specimen's is its own."""
     from airspring_core.loop import specimen_names
     names = specimen_names(params)
-    own = json.loads(params.get('specimen_parameters') or '{}')
+    own = config.specimen_parameters(params)
     for name, kind in specimen_backends(backend, names).items():
         if kind == 'hw' and own.get(name, {}).get('specimen_gas',
                                                   params.get('specimen_gas')) == 'state':

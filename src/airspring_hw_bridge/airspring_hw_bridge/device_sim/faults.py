@@ -60,6 +60,17 @@ class Fault:
                     raise
                 raise ValueError(f'fault {text!r}: {key} must be a number, got {val!r}') \
                     from None
+        # Times and counts that mean something: a NaN, a negative or an endless one would
+        # switch the fault on never, at once or for good without saying so.
+        for key, value, ok, rule in (
+                ('at_step', fault.at_step, fault.at_step is None or fault.at_step >= 0,
+                 'an integer >= 0'),
+                ('at_time', fault.at_time, 0.0 <= fault.at_time < math.inf, '>= 0 s, finite'),
+                ('down', fault.down, 0.0 < fault.down < math.inf, '> 0 s, finite'),
+                ('duration', fault.duration, fault.duration > 0.0, '> 0 s (inf: for good)'),
+                ('delay', fault.delay, 0.0 <= fault.delay < math.inf, '>= 0 s, finite')):
+            if not ok:
+                raise ValueError(f'fault {text!r}: {key} must be {rule}, got {value}')
         if kind in ('freeze', 'nan', 'value') and not fault.register:
             raise ValueError(f'fault {kind} needs register=NAME')
         if kind == 'value' and not math.isfinite(fault.value) and 'value=' not in rest:

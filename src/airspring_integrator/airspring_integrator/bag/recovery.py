@@ -25,6 +25,9 @@ def _database(path: pathlib.Path) -> pathlib.Path:
         if list(path.glob('*.mcap')):
             raise ValueError(f'bag {path} has no metadata.yaml: its mcap writer did not close, '
                              f'and an unclosed mcap bag cannot be recovered (record with sqlite3)')
+        if (path / 'metadata.yaml').exists():
+            raise ValueError(f'{path} is not a readable bag: it has a metadata.yaml but no .db3 '
+                             'or .mcap file')
         raise ValueError(f'{path} is not a bag (no metadata.yaml, no .db3 file)')
     return dbs[0]
 
