@@ -104,6 +104,59 @@ def test_rig_takes_commands_only_while_active(start):
     assert proc.poll() is None
 
 
+def test_a_reconfigured_rig_keeps_its_actuators_stroke_and_never_re_applies_a_step(start):
+    """A cleanup and a new configure do not move a real rig's actuator back to zero, nor make
+    it forget the steps it applied: a re-sent step is answered again with the same reaction,
+    not applied again, and the next step moves from the stroke held. With `undershoot` 0.5 the
+    actuator covers half of each move, so the held stroke shows where it started from (the rig
+    built a fresh actuator at 0 and a fresh step gate on every configure: the re-sent step 1
+    was applied again, from 0 to 4 mm)."""
+    proc = start('rig', 'undershoot:=0.5')
+    with ros_node('rig_probe') as (node, executor):
+        strokes, reactions = [], []
+        node.create_subscription(DisplacementCommand, topology.SPECIMEN_STROKE, strokes.append,
+                                 qos(topology.STEP_QOS))
+        node.create_subscription(ReactionMeasurement, topology.REACTION, reactions.append,
+                                 qos(topology.STEP_QOS))
+        cmd = node.create_publisher(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
+                                    qos(topology.STEP_QOS))
+        force = node.create_publisher(ReactionMeasurement, topology.SPECIMEN_FORCE,
+                                      qos(topology.STEP_QOS))
+        transition, state = lifecycle(node, executor, 'rig')
+
+        def up():
+            assert transition(Transition.TRANSITION_CONFIGURE)
+            assert transition(Transition.TRANSITION_ACTIVATE)
+            assert spin_until(executor, lambda: cmd.get_subscription_count() == 1 and
+                              force.get_subscription_count() == 1, 20.0)
+
+        def step(n, stroke, f):
+            s0, r0 = len(strokes), len(reactions)
+            cmd.publish(DisplacementCommand(step=n, stroke=stroke))
+            assert spin_until(executor, lambda: len(strokes) == s0 + 1, 20.0), strokes
+            force.publish(ReactionMeasurement(step=n, stroke=strokes[-1].stroke, force=f))
+            assert spin_until(executor, lambda: len(reactions) == r0 + 1, 20.0), reactions
+
+        up()
+        step(0, 0.004, 100.0)  # 0 -> 2 mm
+        step(1, 0.008, 200.0)  # 2 -> 5 mm
+        assert transition(Transition.TRANSITION_DEACTIVATE)
+        assert transition(Transition.TRANSITION_CLEANUP)
+        assert state() == State.PRIMARY_STATE_UNCONFIGURED
+        up()
+        cmd.publish(DisplacementCommand(step=1, stroke=0.008))  # the watchdog's re-send
+        assert spin_until(executor, lambda: len(reactions) == 3, 20.0), reactions
+        spin_until(executor, lambda: False, QUIET)
+        assert len(strokes) == 2  # answered again, not moved again
+        step(2, 0.010, 300.0)  # 5 -> 7.5 mm: from the stroke held
+    assert [m.step for m in strokes] == [0, 1, 2]
+    assert [m.stroke for m in strokes] == pytest.approx([0.002, 0.005, 0.0075], abs=1e-15)
+    assert [(m.step, m.force) for m in reactions] == [(0, 100.0), (1, 200.0), (1, 200.0),
+                                                      (2, 300.0)]
+    assert reactions[2].header.stamp == reactions[1].header.stamp  # the very answer
+    assert proc.poll() is None
+
+
 def test_pressure_controller_takes_setpoints_only_while_active(start):
     proc = start('pressure_controller', 'tolerance:=0.5', 'p0_gauge:=200000.0')
     with ros_node('pc_probe') as (node, executor):

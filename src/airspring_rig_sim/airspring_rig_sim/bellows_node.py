@@ -42,14 +42,31 @@ class BellowsNode(SimLifecycleNode):
                                            'time_scale')), **node_args)
         check_gas(self.cfg)
         self.ignored = 0
+        self._stroke_gate = None  # made by the first configure, with the specimen: see there
         self.autostart()
 
     def configure(self) -> None:
+        if self._stroke_gate is None:
+            # The first configure makes the specimen (its air too) and the test's state; a
+            # cleanup and a new configure keep them: a repeated stroke or set-point is answered
+            # again, never re-applied.
+            self._specimen()
+        self._pub = self.publisher(ReactionMeasurement, topology.SPECIMEN_FORCE,
+                                   topology.STEP_QOS)
+        self._pressure_pub = self.publisher(PressureMeasurement, topology.SPECIMEN_PRESSURE,
+                                            topology.STEP_QOS)
+        self.subscription(DisplacementCommand, topology.SPECIMEN_STROKE, self._on_stroke,
+                          topology.STEP_QOS)
+        self.subscription(PressureMeasurement, topology.PRESSURE, self._on_pressure,
+                          topology.STEP_QOS)
+        self.subscription(PressureSetpoint, topology.SPECIMEN_PRESSURE_SETPOINT,
+                          self._on_setpoint, topology.STEP_QOS)
+
+    def _specimen(self) -> None:
         cfg = self.cfg
         self._spring = make_spring({p.name: cfg[p.name] for p in SPRING_PARAMETERS})
         self._stroke = {}    # step -> held stroke [m]
         self._pressure = {}  # step -> regulated pressure [Pa gauge] (imposed) or set-point (state)
-        self._stroke_gate = StepGate(topology.SPECIMEN_STROKE)
         self._gas = None
         self._valve = None
         if cfg['specimen_gas'] == 'state':
@@ -65,16 +82,7 @@ class BellowsNode(SimLifecycleNode):
             self._pressure_gate = StepGate(topology.PRESSURE)
         self._last = None  # the last answered ReactionMeasurement
         self._last_pressure = None  # state: the last answered PressureMeasurement
-        self._pub = self.publisher(ReactionMeasurement, topology.SPECIMEN_FORCE,
-                                   topology.STEP_QOS)
-        self._pressure_pub = self.publisher(PressureMeasurement, topology.SPECIMEN_PRESSURE,
-                                            topology.STEP_QOS)
-        self.subscription(DisplacementCommand, topology.SPECIMEN_STROKE, self._on_stroke,
-                          topology.STEP_QOS)
-        self.subscription(PressureMeasurement, topology.PRESSURE, self._on_pressure,
-                          topology.STEP_QOS)
-        self.subscription(PressureSetpoint, topology.SPECIMEN_PRESSURE_SETPOINT,
-                          self._on_setpoint, topology.STEP_QOS)
+        self._stroke_gate = StepGate(topology.SPECIMEN_STROKE)  # (last: the specimen is made)
 
     def _on_stroke(self, msg: DisplacementCommand) -> None:
         if self._store(self._stroke_gate, self._stroke, msg.step, stroke=msg.stroke) == REPEAT:

@@ -3,15 +3,19 @@
 The sim rig, bellows and pressure controller answer configure/activate exactly as the hardware
 bridge's nodes do, so both backends are brought up alike:
 
-* configure: build the models from the parameters (a fresh actuator, regulator, interlock and
-  step gate), create the lifecycle publishers and the subscriptions to the other sim nodes'
-  topics; a model that refuses its parameters fails the transition with the reason logged;
+* configure: the first one builds the models from the parameters (the actuator, regulator or
+  specimen, and the step gate; the interlock is built with the node), then every one creates
+  the lifecycle publishers and the subscriptions to the other sim nodes' topics; a model that
+  refuses its parameters fails the transition with the reason logged. A cleanup and a new
+  configure keep the models and the step gate, as the hardware bridge keeps its gate and its
+  device: the actuator stays at its stroke, a repeated step is answered again, never
+  re-applied, and a latched trip stays latched;
 * activate: create the subscriptions to the integrator's commands (as the bridge does) and
   enable the publishers; only now is anything answered or moved. The node's MatchReport says
   whether it is active, and the integrator starts only with active nodes, on both backends;
 * deactivate: destroy the command subscriptions, cancel the delayed answers, disable the
   publishers; a message that still arrives on a sim topic is dropped, never applied;
-* cleanup / shutdown: destroy the publishers and subscriptions, drop the models.
+* cleanup / shutdown: destroy the publishers and subscriptions.
 
 Parameters are declared and checked at construction (a bad one ends the process with exit code
 2, as before). With `autostart_lifecycle` (default true) the node configures and activates itself
@@ -56,7 +60,8 @@ class SimLifecycleNode(LifecycleNode):
         """Create the command subscriptions (with `self.command_subscription`)."""
 
     def release(self) -> None:
-        """Drop the models (on cleanup and shutdown)."""
+        """What a subclass lets go of on cleanup and shutdown (the models stay: see the
+        module docstring)."""
 
     # ----- entities ----------------------------------------------------------------------------
     def publisher(self, msg_type, topic: str, spec):

@@ -43,22 +43,27 @@ class PressureControllerNode(SimLifecycleNode):
             self.get_name(), 'airspring_msgs/msg/PressureSetpoint', self.cfg)
         if self._interlock.signer is None:
             self.get_logger().warn(interlock.UNAUTHENTICATED)
+        self._gate = None  # made by the first configure, with the regulator: see configure
         self.autostart()
 
     def configure(self) -> None:
         cfg = self.cfg
-        self._forward = cfg['regulator'] != 'ideal'  # the bellows' valve (or none) acts
-        self._regulator = FirstOrderRegulator(
-            time_constant=cfg['time_constant'], tolerance=cfg['tolerance'],
-            max_settle_time=cfg['max_settle_time'],
-            initial_pressure_gauge=(cfg['p0_gauge'] if cfg['start_pressure_gauge'] == -1.0
-                                    else cfg['start_pressure_gauge']),
-            max_pressure_gauge=cfg['max_pressure_gauge'])
-        self._time_scale = cfg['time_scale']
-        self._last = None  # (step, PressureMeasurement) of the last answered set-point
-        self._sent = None  # the step whose answer went out last (after its settling)
-        self._gate = StepGate(topology.PRESSURE_SETPOINT)
-        self._forwarded = None  # step of the last set-point forwarded to the bellows
+        if self._gate is None:
+            # The first configure makes the regulator and the test's state; a cleanup and a new
+            # configure keep them (the bellows keeps its pressure): a repeated set-point is
+            # answered again, never re-applied.
+            self._forward = cfg['regulator'] != 'ideal'  # the bellows' valve (or none) acts
+            self._regulator = FirstOrderRegulator(
+                time_constant=cfg['time_constant'], tolerance=cfg['tolerance'],
+                max_settle_time=cfg['max_settle_time'],
+                initial_pressure_gauge=(cfg['p0_gauge'] if cfg['start_pressure_gauge'] == -1.0
+                                        else cfg['start_pressure_gauge']),
+                max_pressure_gauge=cfg['max_pressure_gauge'])
+            self._time_scale = cfg['time_scale']
+            self._last = None  # (step, PressureMeasurement) of the last answered set-point
+            self._sent = None  # the step whose answer went out last (after its settling)
+            self._gate = StepGate(topology.PRESSURE_SETPOINT)
+            self._forwarded = None  # step of the last set-point forwarded to the bellows
         self._limit_pub = self.publisher(LimitEvent, topology.LIMIT_EVENT, topology.LATCHED_QOS)
         self._pub = self.publisher(PressureMeasurement, topology.PRESSURE, topology.STEP_QOS)
         self._to_specimen = self.publisher(PressureSetpoint, topology.SPECIMEN_PRESSURE_SETPOINT,
@@ -67,6 +72,9 @@ class PressureControllerNode(SimLifecycleNode):
                           self._on_specimen_pressure, topology.STEP_QOS)
 
     def inputs(self) -> None:
+        if self._last is not None:
+            self._sent = self._last[0]  # (an answer a deactivation cancelled: a repeat of its
+            # step now gets it)
         self.command_subscription(PressureSetpoint, topology.PRESSURE_SETPOINT,
                                   self._on_setpoint, topology.STEP_QOS)
 

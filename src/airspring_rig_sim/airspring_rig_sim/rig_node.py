@@ -36,21 +36,28 @@ class RigNode(SimLifecycleNode):
             self.get_name(), 'airspring_msgs/msg/DisplacementCommand', self.cfg)
         if self._interlock.signer is None:
             self.get_logger().warn(interlock.UNAUTHENTICATED)
+        self._gate = None  # made by the first configure, with the actuator: see configure
         self.autostart()
 
     def configure(self) -> None:
         cfg = self.cfg
-        rng = np.random.default_rng(cfg['seed'])
-        self._actuator = Actuator(cfg['rate_limit'], cfg['settle_time'], cfg['undershoot'])
-        self._lvdt = Sensor('lvdt', 'm', cfg['lvdt_noise'], 0.0, cfg['lvdt_resolution'], rng=rng)
-        self._cell = Sensor('load_cell', 'N', cfg['load_cell_noise'], cfg['load_cell_bias'], 0.0,
-                            cfg['load_cell_capacity'], rng=rng)
-        self._time_scale = cfg['time_scale']
-        self._delay = cfg['delay']
-        self._pending = None   # (step, DisplacementCommand to the specimen, wall delay [s])
-        self._answered = None  # (step, ReactionMeasurement)
-        self._sent = None  # the step whose answer went out last (after its delay)
-        self._gate = StepGate(topology.DISPLACEMENT_COMMAND)
+        if self._gate is None:
+            # The first configure makes the machine and the test's state; a cleanup and a new
+            # configure keep them, as a real rig's actuator stays where it is when its software
+            # is reconfigured: a repeated step is answered again, never re-applied, and the next
+            # step moves from the stroke held.
+            rng = np.random.default_rng(cfg['seed'])
+            self._actuator = Actuator(cfg['rate_limit'], cfg['settle_time'], cfg['undershoot'])
+            self._lvdt = Sensor('lvdt', 'm', cfg['lvdt_noise'], 0.0, cfg['lvdt_resolution'],
+                                rng=rng)
+            self._cell = Sensor('load_cell', 'N', cfg['load_cell_noise'],
+                                cfg['load_cell_bias'], 0.0, cfg['load_cell_capacity'], rng=rng)
+            self._time_scale = cfg['time_scale']
+            self._delay = cfg['delay']
+            self._pending = None   # (step, DisplacementCommand to the specimen, wall delay [s])
+            self._answered = None  # (step, ReactionMeasurement)
+            self._sent = None  # the step whose answer went out last (after its delay)
+            self._gate = StepGate(topology.DISPLACEMENT_COMMAND)
         self._limit_pub = self.publisher(LimitEvent, topology.LIMIT_EVENT, topology.LATCHED_QOS)
         self._to_specimen = self.publisher(DisplacementCommand, topology.SPECIMEN_STROKE,
                                            topology.STEP_QOS)
@@ -59,6 +66,9 @@ class RigNode(SimLifecycleNode):
                           topology.STEP_QOS)
 
     def inputs(self) -> None:
+        if self._answered is not None:
+            self._sent = self._answered[0]  # (a delayed answer a deactivation cancelled: a
+            # repeat of its step now gets it)
         self.command_subscription(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
                                   self._on_command, topology.STEP_QOS)
 
