@@ -464,6 +464,16 @@ def test_bad_command_lines_are_one_line_and_exit_2(tmp_path, args, expect):
     assert os.listdir(tmp_path) == []  # nothing written, not even half an output
 
 
+def test_an_output_file_that_exists_is_written_in_place(tmp_path):
+    """The output files' check refuses a directory that cannot be written, not a file that
+    can: `--csv /dev/stdout` prints the curve."""
+    out = airspring('curve', '--case', 'paper-fig5-adiabatic', '--csv', '/dev/stdout',
+                    cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith('stroke_m,force_N,stiffness_N_per_m,pressure_gauge_Pa,'), \
+        out.stdout[:200]
+
+
 def test_bad_input_files_are_named_with_what_is_wrong_with_them(tmp_path):
     """A file where a directory is wanted, a directory where a file is, a case file that is
     not text, a bag's metadata.yaml with no database: each message says which."""

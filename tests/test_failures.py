@@ -178,16 +178,22 @@ def test_a_refused_run_leaves_no_run_directory_lock_file_or_parent_directory(tmp
 def test_a_batch_whose_bags_do_not_fit_together_is_refused_before_its_first_test(tmp_path,
                                                                                    mount):
     """`airspring batch` checks every test before the first starts, the free space of all
-    their bags too (each is kept): one 200-step bag of 4.35 MB fits in 6 MB, two do not."""
+    their bags too: each bag is kept, and its SQLite WAL (BAG_OVERHEAD_BYTES) is there while
+    it is written. One 200-step bag with its WAL, 4.35 MB, fits in 6 MB; two written at a time
+    (`--jobs 2`) do not."""
     small = mount('6m')
     need = expected_bag_bytes(200)
     assert need < 6 * 2**20 < 2 * need
-    one = airspring('batch', '--case', CASE, '--vary', 'damping=100,200', '--out',
-                    str(small / 'b'), cwd=tmp_path)
+    one = airspring('batch', '--case', CASE, '--vary', 'damping=100,200', '--jobs', '2',
+                    '--out', str(small / 'b'), cwd=tmp_path)
     assert one.returncode == 2 and one.stderr.count('\n') == 1, one.stderr
     assert f'not enough free space for the bags of the 2 tests in {small / "b"}' in one.stderr
-    assert f'{2 * need} needed (400 steps in all)' in one.stderr
+    assert f'{2 * need} needed (400 steps in all, and the WAL of 2 bags written at a time)' \
+        in one.stderr
     assert os.listdir(small) == []
+    from airspring_integrator import batch  # one at a time, the two fit: one WAL at a time
+    vary = batch.parse_vary(['damping=100,200'])
+    batch.check(batch.plan([CASE], vary), [], vary, small / 'b', jobs=1)
     big = airspring('batch', '--case', CASE, '--set', 'duration=1e6', '--set', 'dt=1e-6',
                     '--out', 'b', cwd=tmp_path)
     assert big.returncode == 2 and big.stderr.count('\n') == 1, big.stderr

@@ -38,18 +38,25 @@ def start():
         assert p.stop() in (0, -2)
 
 
+def rig_probe(node):
+    """What a probe of the rig needs: the strokes it sends the specimen and the reactions it
+    publishes (lists), and publishers of its commands and of the specimen's force."""
+    strokes, reactions = [], []
+    node.create_subscription(DisplacementCommand, topology.SPECIMEN_STROKE, strokes.append,
+                             qos(topology.STEP_QOS))
+    node.create_subscription(ReactionMeasurement, topology.REACTION, reactions.append,
+                             qos(topology.STEP_QOS))
+    cmd = node.create_publisher(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
+                                qos(topology.STEP_QOS))
+    force = node.create_publisher(ReactionMeasurement, topology.SPECIMEN_FORCE,
+                                  qos(topology.STEP_QOS))
+    return strokes, reactions, cmd, force
+
+
 def test_rig_takes_commands_only_while_active(start):
     proc = start('rig')
     with ros_node('rig_probe') as (node, executor):
-        strokes, reactions = [], []
-        node.create_subscription(DisplacementCommand, topology.SPECIMEN_STROKE, strokes.append,
-                                 qos(topology.STEP_QOS))
-        node.create_subscription(ReactionMeasurement, topology.REACTION, reactions.append,
-                                 qos(topology.STEP_QOS))
-        cmd = node.create_publisher(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
-                                    qos(topology.STEP_QOS))
-        force = node.create_publisher(ReactionMeasurement, topology.SPECIMEN_FORCE,
-                                      qos(topology.STEP_QOS))
+        strokes, reactions, cmd, force = rig_probe(node)
         transition, state = lifecycle(node, executor, 'rig')
 
         def quiet():
@@ -113,15 +120,7 @@ def test_a_reconfigured_rig_keeps_its_actuators_stroke_and_never_re_applies_a_st
     was applied again, from 0 to 4 mm)."""
     proc = start('rig', 'undershoot:=0.5')
     with ros_node('rig_probe') as (node, executor):
-        strokes, reactions = [], []
-        node.create_subscription(DisplacementCommand, topology.SPECIMEN_STROKE, strokes.append,
-                                 qos(topology.STEP_QOS))
-        node.create_subscription(ReactionMeasurement, topology.REACTION, reactions.append,
-                                 qos(topology.STEP_QOS))
-        cmd = node.create_publisher(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
-                                    qos(topology.STEP_QOS))
-        force = node.create_publisher(ReactionMeasurement, topology.SPECIMEN_FORCE,
-                                      qos(topology.STEP_QOS))
+        strokes, reactions, cmd, force = rig_probe(node)
         transition, state = lifecycle(node, executor, 'rig')
 
         def up():
@@ -154,6 +153,36 @@ def test_a_reconfigured_rig_keeps_its_actuators_stroke_and_never_re_applies_a_st
     assert [(m.step, m.force) for m in reactions] == [(0, 100.0), (1, 200.0), (1, 200.0),
                                                       (2, 300.0)]
     assert reactions[2].header.stamp == reactions[1].header.stamp  # the very answer
+    assert proc.poll() is None
+
+
+def test_an_answer_a_deactivation_cancelled_goes_out_when_the_step_is_asked_again(start):
+    """The rig's answer waits for its `delay`; a deactivation in that time cancels it. Asked
+    again once active, the rig answers the step it applied (stamped now), and does not move
+    again (it answered nothing: the test held until its abort_timeout)."""
+    proc = start('rig', 'delay:=1.0')
+    with ros_node('rig_probe') as (node, executor):
+        strokes, reactions, cmd, force = rig_probe(node)
+        transition, state = lifecycle(node, executor, 'rig')
+        assert transition(Transition.TRANSITION_CONFIGURE)
+        assert transition(Transition.TRANSITION_ACTIVATE)
+        assert spin_until(executor, lambda: cmd.get_subscription_count() == 1 and
+                          force.get_subscription_count() == 1, 20.0)
+        cmd.publish(DisplacementCommand(step=0, stroke=0.004))
+        assert spin_until(executor, lambda: len(strokes) == 1, 20.0)
+        force.publish(ReactionMeasurement(step=0, stroke=0.004, force=150.0))
+        spin_until(executor, lambda: False, 0.2)  # the force is in, its answer waits 1 s
+        assert transition(Transition.TRANSITION_DEACTIVATE)
+        spin_until(executor, lambda: False, QUIET + 0.5)
+        assert not reactions  # cancelled
+        assert transition(Transition.TRANSITION_ACTIVATE)
+        assert spin_until(executor, lambda: cmd.get_subscription_count() == 1, 20.0)
+        cmd.publish(DisplacementCommand(step=0, stroke=0.004))  # the watchdog's re-send
+        assert spin_until(executor, lambda: len(reactions) == 1, 20.0)
+        spin_until(executor, lambda: False, QUIET)
+    assert [(m.step, m.force) for m in reactions] == [(0, 150.0)]
+    assert reactions[0].header.stamp.sec > 0
+    assert len(strokes) == 1  # applied once
     assert proc.poll() is None
 
 

@@ -36,8 +36,8 @@ from typing import Callable, Optional, Sequence
 
 from airspring_integrator import config
 from airspring_integrator.processes import NodeProcess, stop_all
-from airspring_integrator.run import (_default_dir, check_space, expected_bag_bytes,
-                                      free_space, prepare)
+from airspring_integrator.run import (BAG_OVERHEAD_BYTES, _default_dir, check_space,
+                                      expected_bag_bytes, free_space, prepare)
 
 # Summary entries that are not figures of the test (the series, paths, lists).
 NOT_FIGURES = ('series', 'bag', 'run_dir', 'test_id', 'limit_events', 'restarts', 'case',
@@ -126,9 +126,10 @@ def plan(cases: Sequence[Optional[str]], vary: Sequence[tuple]) -> list:
 
 
 def check(tests: Sequence[Planned], common: Sequence[str], vary: Sequence[tuple],
-          out: pathlib.Path) -> None:
-    """Every test's parameters and pre-flight checks, as `airspring run` makes them, and the
-    batch directory's name; the first failure as a BatchError naming the test."""
+          out: pathlib.Path, jobs: int = 1) -> None:
+    """Every test's parameters and pre-flight checks, as `airspring run` makes them, the
+    batch directory's name and the free space of all the bags (`jobs` written at a time); the
+    first failure as a BatchError naming the test."""
     both = sorted({k for k, _ in vary} & {item.partition('=')[0].strip() for item in common})
     if both:
         raise BatchError(f'{both[0]} is given in both --set and --vary; give it in one')
@@ -144,10 +145,15 @@ def check(tests: Sequence[Planned], common: Sequence[str], vary: Sequence[tuple]
         except (ValueError, OSError) as exc:
             text = ' '.join(str(exc).split())
             raise BatchError(f'test {t.name}: {text}') from None
-    need, free = sum(expected_bag_bytes(n) for n in steps), free_space(out)
-    if free < need:  # every test's bag is kept
+    # Every test's bag is kept; a bag's SQLite WAL only while it is written (BagWriter.close
+    # folds it in), so `jobs` of them at a time.
+    wal = BAG_OVERHEAD_BYTES
+    need = sum(expected_bag_bytes(n) - wal for n in steps) + min(jobs, len(steps)) * wal
+    free = free_space(out)
+    if free < need:
         raise BatchError(f'not enough free space for the bags of the {len(tests)} tests in '
-                         f'{out}: {free} bytes free, {need} needed ({sum(steps)} steps in all)')
+                         f'{out}: {free} bytes free, {need} needed ({sum(steps)} steps in all, '
+                         f'and the WAL of {min(jobs, len(steps))} bags written at a time)')
 
 
 def default_dir() -> pathlib.Path:

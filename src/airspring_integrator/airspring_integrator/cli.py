@@ -323,7 +323,7 @@ def cmd_batch(args) -> int:
         vary = batch.parse_vary(args.vary or ())
         tests = batch.plan(args.case or [], vary)
         out = pathlib.Path(args.out) if args.out else batch.default_dir()
-        batch.check(tests, args.set or (), vary, out)
+        batch.check(tests, args.set or (), vary, out, jobs)
         batch.make_dir(out)
     except batch.BatchError as exc:
         raise UsageError(str(exc)) from None
@@ -636,9 +636,12 @@ def check_outputs(args) -> None:
         where = out.parent if str(out.parent) else pathlib.Path('.')
         if out.is_dir():
             raise UsageError(f'--{option} {path}: is a directory, not a file')
-        if not where.is_dir():
+        if out.exists():  # (written in place: a log to append to, /dev/stdout)
+            if not os.access(out, os.W_OK):
+                raise UsageError(f'--{option} {path}: the file is not writable')
+        elif not where.is_dir():
             raise UsageError(f'--{option} {path}: directory {where} does not exist')
-        if not os.access(where, os.W_OK | os.X_OK):
+        elif not os.access(where, os.W_OK | os.X_OK):
             raise UsageError(f'--{option} {path}: directory {where} is not writable')
         if option == 'plot' and out.suffix.lower().lstrip('.') not in PLOT_FORMATS:
             raise UsageError(f'--plot {path}: {out.suffix or "no suffix"} is not a plot format '

@@ -669,6 +669,8 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
     # file, the bag's parent directories): the bag's place and free space, the bag to replay.
     _refuse_existing_bag(bag_path)
     _refuse_unwritable(bag_path.parent)
+    if bag_path != out / 'bag':
+        _refuse_unwritable(out, 'the run directory')  # (made after the bag's lock)
     check_space(bag_path, n_steps)
     replayed = _replayed_series(bag) if backend == 'replay' else None
     in_run_dir = bag_path == out / 'bag'
@@ -678,7 +680,8 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
         bag_path = out / 'bag'
     lock = BagLock(bag_path)
     try:
-        _refuse_existing_bag(bag_path)  # again, under the lock: another run may have made it
+        _refuse_existing_bag(bag_path, locked=True)  # again, under the lock: another run
+        # may have made it
         if not in_run_dir:
             out = _make_run_dir(out, exact)
         return _run_graph(params, backend, replayed, out, bag_path, lock, quiet, extra_env,
@@ -687,14 +690,15 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
         lock.release()
 
 
-def _refuse_existing_bag(bag_path: pathlib.Path) -> None:
+def _refuse_existing_bag(bag_path: pathlib.Path, locked: bool = False) -> None:
     """PreflightError when `bag_path` exists: in use by another run (its lock is held), or
-    there already (a bag, a file)."""
+    there already (a bag, a file). `locked`: this process holds the bag's lock (BagLock), so
+    the lock is not probed."""
     if not (bag_path.exists() or bag_path.is_symlink()):
         return
     lock = bag_path.parent / f'.{bag_path.name}.lock'
     try:
-        fd = os.open(lock, os.O_RDWR)  # (an existing lock only: nothing is made here)
+        fd = -1 if locked else os.open(lock, os.O_RDWR)  # (an existing lock: nothing made)
     except OSError:
         fd = -1
     if fd >= 0:
@@ -709,9 +713,9 @@ def _refuse_existing_bag(bag_path: pathlib.Path) -> None:
     raise PreflightError(f'bag {what} {bag_path} already exists (refusing to overwrite)')
 
 
-def _refuse_unwritable(directory: pathlib.Path) -> None:
-    """PreflightError when the bag's directory (or, still to be made, its nearest existing
-    ancestor) cannot be written."""
+def _refuse_unwritable(directory: pathlib.Path, what: str = 'bag directory') -> None:
+    """PreflightError when `directory` (the bag's, or the run directory; still to be made: its
+    nearest existing ancestor) cannot be written."""
     where = _nearest_existing(directory)
     if os.statvfs(where).f_flag & os.ST_RDONLY:
         reason = 'Read-only file system'
@@ -719,7 +723,7 @@ def _refuse_unwritable(directory: pathlib.Path) -> None:
         reason = 'Permission denied'
     else:
         return
-    raise PreflightError(f'bag directory {directory} is not writable: {reason}')
+    raise PreflightError(f'{what} {directory} is not writable: {reason}')
 
 
 def _refuse_compose_without_simulated_corner(params: dict, backend: str) -> None:

@@ -82,12 +82,21 @@ class BellowsNode(SimLifecycleNode):
             self._pressure_gate = StepGate(topology.PRESSURE)
         self._last = None  # the last answered ReactionMeasurement
         self._last_pressure = None  # state: the last answered PressureMeasurement
+        self._delayed = None  # state: the answer of a step that waits for its lab time
         self._stroke_gate = StepGate(topology.SPECIMEN_STROKE)  # (last: the specimen is made)
 
     def _on_stroke(self, msg: DisplacementCommand) -> None:
         if self._store(self._stroke_gate, self._stroke, msg.step, stroke=msg.stroke) == REPEAT:
             if self._last is not None and self._last.step == msg.step:
                 self._pub.publish(self._last)  # the rig asks again: answer again, same force
+            else:
+                self._answer_cancelled(msg.step)
+
+    def _answer_cancelled(self, step: int) -> None:
+        """Asked again for a step whose delayed answer a deactivation cancelled: it goes out
+        now (the step was applied once; it is not applied again)."""
+        if self._delayed is not None and self._delayed[0] == step and not self._timers:
+            self._publish_gas(*self._delayed)
 
     def _on_pressure(self, msg: PressureMeasurement) -> None:
         if self._gas is not None:
@@ -107,6 +116,8 @@ class BellowsNode(SimLifecycleNode):
         if verdict == REPEAT and self._last_pressure is not None \
                 and self._last_pressure.step == msg.step:
             self._pressure_pub.publish(self._last_pressure)
+        elif verdict == REPEAT:
+            self._answer_cancelled(msg.step)
 
     def _store(self, gate: StepGate, table: dict, step: int, **value: float) -> str:
         """Keep the first finite value per step (the step gate's rules); returns the verdict."""
@@ -160,6 +171,7 @@ class BellowsNode(SimLifecycleNode):
         answer = (step, gas.pressure_gauge, settled, gas.stroke, gas.force)
         delay = lab_time * self._time_scale
         if delay > 0.0:
+            self._delayed = answer  # (until it goes out: a deactivation may cancel it)
             self.one_shot(delay, lambda: self._publish_gas(*answer))
         else:
             self._publish_gas(*answer)
@@ -172,7 +184,7 @@ class BellowsNode(SimLifecycleNode):
         pressure.header.stamp = stamp
         out = ReactionMeasurement(step=step, stroke=stroke, force=force)
         out.header.stamp = stamp
-        self._last_pressure, self._last = pressure, out
+        self._last_pressure, self._last, self._delayed = pressure, out, None
         self._pressure_pub.publish(pressure)
         self._pub.publish(out)
 

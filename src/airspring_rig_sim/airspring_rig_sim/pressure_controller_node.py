@@ -72,9 +72,10 @@ class PressureControllerNode(SimLifecycleNode):
                           self._on_specimen_pressure, topology.STEP_QOS)
 
     def inputs(self) -> None:
-        if self._last is not None:
-            self._sent = self._last[0]  # (an answer a deactivation cancelled: a repeat of its
-            # step now gets it)
+        if self._last is not None and self._sent != self._last[0]:
+            # an answer that a deactivation cancelled: a repeat of its step now gets it
+            self._last[1].header.stamp = header_stamp(self.get_clock())
+            self._sent = self._last[0]
         self.command_subscription(PressureSetpoint, topology.PRESSURE_SETPOINT,
                                   self._on_setpoint, topology.STEP_QOS)
 

@@ -66,9 +66,10 @@ class RigNode(SimLifecycleNode):
                           topology.STEP_QOS)
 
     def inputs(self) -> None:
-        if self._answered is not None:
-            self._sent = self._answered[0]  # (a delayed answer a deactivation cancelled: a
-            # repeat of its step now gets it)
+        if self._answered is not None and self._sent != self._answered[0]:
+            # a delayed answer that a deactivation cancelled: a repeat of its step now gets it
+            self._answered[1].header.stamp = header_stamp(self.get_clock())
+            self._sent = self._answered[0]
         self.command_subscription(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
                                   self._on_command, topology.STEP_QOS)
 

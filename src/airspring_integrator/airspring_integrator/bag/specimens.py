@@ -87,8 +87,9 @@ def missing_steps(record, specimens: Sequence[str] = ('',)) -> dict:
     pressure leaves the step uncommitted, and the status carries the one before). Step 0 counts
     only when a later step does: before step 0 is answered, the statuses (the start's, an
     operator's pause, an abort) carry step 0 too. Topics are found as
-    :meth:`BagRecord.topic` finds them, so a graph run in a namespace (``__ns:=/cell2``) is
-    checked as well. `record` a BagRecord (:func:`as_record`); `specimens` as the test names
+    :meth:`BagRecord.topic` finds them, so the graph of one specimen run in a namespace
+    (``__ns:=/cell2``) is checked as well (a vehicle's series, :func:`specimen_series`, are
+    read from the root namespace only). `record` a BagRecord (:func:`as_record`); `specimens` as the test names
     them (('',): the SDOF's un-namespaced topics).
     """
     committed = {int(m.step) for _, m in record.topic(topology.STATUS)
