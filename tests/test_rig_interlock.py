@@ -171,6 +171,57 @@ def test_hw_bridge_refuses_a_signed_over_limit_command(tmp_path, secret):
     assert counts == [1, 1, 2, 3, 4]
 
 
+def test_hw_bridge_checks_its_first_commands_increment_from_the_actuators_stroke(tmp_path,
+                                                                                 secret):
+    """A bridge activated mid-test (restarted, or a --resume) takes the actuator's measured
+    stroke as the start of its first increment: a first command 50 mm from where the machine
+    stands (0 mm) is refused with a valid tag (10 mm allowed), one 4 mm away is applied. The
+    device never sees the refused one (the first command was checked against max_stroke
+    only)."""
+    signer, path = secret
+    with DeviceSim(tmp_path) as dev:
+        procs = start_nodes(tmp_path, path, (('airspring_hw_bridge', 'rig'),
+                                             ('airspring_hw_bridge', 'pressure_controller')),
+                            extra=('-p', f'hw.port:={dev.port}'))
+        try:
+            with ros_node('bypass') as (node, ex):
+                events, reactions = [], {}
+                node.create_subscription(LimitEvent, topology.LIMIT_EVENT, events.append,
+                                         qos(topology.LATCHED_QOS))
+                node.create_subscription(ReactionMeasurement, topology.REACTION,
+                                         lambda m: reactions.setdefault(m.step, m),
+                                         qos(topology.STEP_QOS))
+                cmd = node.create_publisher(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
+                                            qos(topology.STEP_QOS))
+                sp = node.create_publisher(PressureSetpoint, topology.PRESSURE_SETPOINT,
+                                           qos(topology.STEP_QOS))
+                assert spin_until(ex, lambda: cmd.get_subscription_count() >= 1
+                                  and sp.get_subscription_count() >= 1, 60.0)
+                sp.publish(signer.sign(SP, PressureSetpoint(step=7, pressure_gauge=2.0e5)))
+                for _ in range(30):  # re-sent until the rig's LimitEvent writer has matched
+                    cmd.publish(signer.sign(CMD, DisplacementCommand(step=7, stroke=0.05)))
+                    if spin_until(ex, lambda: events, 2.0):
+                        break
+                e = events[0]
+                assert (e.node, e.limit, e.action, e.step) == (
+                    'rig', 'max_stroke_increment', LimitEvent.ACTION_HOLD, 7)
+                assert e.value == pytest.approx(0.05) and e.threshold == 0.01
+                assert e.reason.endswith('max_stroke_increment exceeded: 0.05 m > 0.01 m from '
+                                         'the measured stroke 0 m'), e.reason
+                for _ in range(15):  # both re-sent, as the watchdog does: the rig waits for
+                    # the step's pressure, which may have gone out before it had matched it
+                    sp.publish(signer.sign(SP, PressureSetpoint(step=7, pressure_gauge=2.0e5)))
+                    cmd.publish(signer.sign(CMD, DisplacementCommand(step=7, stroke=0.004)))
+                    if spin_until(ex, lambda: 7 in reactions, 2.0):
+                        break
+                assert 7 in reactions and reactions[7].stroke == pytest.approx(0.004, abs=1e-6)
+        finally:
+            stop_nodes(procs)
+        moves = [(m['step'], m['stroke']) for m in dev.moves()]
+        assert [step for step, _ in moves] == [7]  # (a float32 register: 0.004 to 2e-10 m)
+        assert moves[0][1] == pytest.approx(0.004, abs=1e-9)
+
+
 def test_the_integrator_holds_when_the_rig_refuses(tmp_path, secret):
     """The rig's own limit is tighter than the integrator's (2 mm against 10 mm per step): the
     rig refuses the first larger step, its LimitEvent holds the test, nothing beyond moved."""

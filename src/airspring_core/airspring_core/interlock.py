@@ -147,6 +147,12 @@ class Interlock:
         self.limits = limits
         self.signer = signer
         self.last: Optional[tuple] = None  # (step, value) last applied
+        # The measured value a first command's increment is taken from when that command is
+        # not step 0 (a node that came into a test under way: restarted, or a --resume): the
+        # hardware rig's actuator stroke, read when it is activated. None: not checked (a
+        # simulated actuator, which starts where the test says). A new test's step 0 moves the
+        # actuator to the test's start, checked against max_stroke only, as before.
+        self.reference: Optional[float] = None
         self.rejected = 0   # messages refused: unauthenticated, foreign, or faulty
         self.tripped: Optional[Refusal] = None  # the abort that latched this node
 
@@ -185,13 +191,22 @@ class Interlock:
                                 f'{what} refused: the interlock tripped at step '
                                 f'{self.tripped.step} ({self.tripped.limit}); restart the node')
         for limit in self.checked:
-            amount = abs(value) if limit != 'max_stroke_increment' else (
-                abs(value - self.last[1]) if self.last is not None else 0.0)
+            since = ''
+            if limit != 'max_stroke_increment':
+                amount = abs(value)
+            elif self.last is not None:
+                amount = abs(value - self.last[1])
+            elif self.reference is not None and step > 0:
+                amount = abs(value - self.reference)
+                since = f' from the measured {self.field} {self.reference:.6g} {unit}'
+            else:
+                amount = 0.0
             threshold = getattr(self.limits, limit)
             if amount > threshold:
                 refusal = self._refuse(step, limit, amount, threshold, self.limits.action(limit),
                                        f'{what} refused: {limit} exceeded: {amount:.6g} '
-                                       f'{UNITS[limit]} > {threshold:.6g} {UNITS[limit]}')
+                                       f'{UNITS[limit]} > {threshold:.6g} {UNITS[limit]}'
+                                       f'{since}')
                 if refusal.refusal.action == ACTION_ABORT:
                     self.tripped = refusal.refusal
                 return refusal

@@ -115,3 +115,25 @@ def test_authentication():
 def test_bad_limits_name_the_parameter(name, value):
     with pytest.raises(ValueError, match=name):
         il.Limits.from_params({**PARAMS, name: value})
+
+
+def test_a_measured_reference_checks_the_first_commands_increment(rig):
+    """With `reference` (the hardware rig's measured stroke before its first command), the
+    first command's increment is the move from there: a resumed test's step 300 at 40 mm is
+    refused for an actuator found at -30 mm, as any later 70 mm step would be."""
+    rig.reference = -0.03
+    v = rig.check(cmd(300, 0.04))
+    assert v.kind == il.REFUSE and v.refusal.limit == 'max_stroke_increment'
+    assert v.refusal.value == pytest.approx(0.07) and v.refusal.action == il.ACTION_HOLD
+    assert v.refusal.reason.endswith('max_stroke_increment exceeded: 0.07 m > 0.01 m from the '
+                                     'measured stroke -0.03 m')
+    assert rig.last is None  # nothing applied: the sequence is still open
+    assert rig.check(cmd(300, -0.025)).kind == il.APPLY
+    assert rig.last == (300, -0.025)
+    # Without a reference (a simulated actuator) the first increment is not checked, nor is a
+    # new test's step 0 (the move to the test's start).
+    fresh = il.Interlock('rig', CMD, il.Limits.from_params(PARAMS))
+    assert fresh.check(cmd(300, 0.04)).kind == il.APPLY
+    new_test = il.Interlock('rig', CMD, il.Limits.from_params(PARAMS))
+    new_test.reference = 0.075
+    assert new_test.check(cmd(0, 0.0)).kind == il.APPLY

@@ -55,6 +55,15 @@ class HwRigNode(BridgeNode):
             self._pressure_seen.notify_all()
 
     def on_device_active(self) -> None:
+        if self.interlock.last is None:
+            # Before its first command: should that be a step after 0 (a restarted bridge, a
+            # --resume), its increment is the move from where the actuator is, as every later
+            # one is (interlock.Interlock.reference).
+            stroke = self.driver.read_stroke()
+            with self._lock:
+                self.interlock.reference = stroke
+            self.get_logger().info(f'actuator at {stroke:.6g} m: a first command after step 0 '
+                                   'has its increment checked from there')
         self.driver.hold(False)
 
     def on_device_inactive(self) -> None:
