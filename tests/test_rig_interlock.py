@@ -53,6 +53,16 @@ def stop_nodes(procs):
         log.close()
 
 
+def command_publishers(node, ex):
+    """Publishers of commands and set-points, once the nodes' subscriptions have matched them."""
+    cmd = node.create_publisher(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
+                                qos(topology.STEP_QOS))
+    sp = node.create_publisher(PressureSetpoint, topology.PRESSURE_SETPOINT, qos(topology.STEP_QOS))
+    assert spin_until(ex, lambda: cmd.get_subscription_count() >= 1
+                      and sp.get_subscription_count() >= 1, 60.0)
+    return cmd, sp
+
+
 def drive(signer, held):
     """Publish signed commands to the nodes and check what they refused and what they did.
 
@@ -66,11 +76,7 @@ def drive(signer, held):
                                  lambda m: reactions.setdefault(m.step, m), qos(topology.STEP_QOS))
         node.create_subscription(PressureMeasurement, topology.PRESSURE,
                                  lambda m: pressures.setdefault(m.step, m), qos(topology.STEP_QOS))
-        cmd = node.create_publisher(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
-                                    qos(topology.STEP_QOS))
-        sp = node.create_publisher(PressureSetpoint, topology.PRESSURE_SETPOINT, qos(topology.STEP_QOS))
-        assert spin_until(ex, lambda: cmd.get_subscription_count() >= 1
-                          and sp.get_subscription_count() >= 1, 60.0)
+        cmd, sp = command_publishers(node, ex)
 
         def send(step, stroke=None, pressure=None):
             if pressure is not None:
@@ -155,12 +161,17 @@ def test_sim_rig_and_pressure_controller_refuse_a_signed_over_limit_command(tmp_
     assert counts == [1, 1, 2, 3, 4]  # the rig's and the controller's own counts
 
 
+def start_bridges(tmp_path, secret_file, dev):
+    """The hardware bridge's rig and pressure controller on device simulator `dev`."""
+    return start_nodes(tmp_path, secret_file, (('airspring_hw_bridge', 'rig'),
+                                               ('airspring_hw_bridge', 'pressure_controller')),
+                       extra=('-p', f'hw.port:={dev.port}'))
+
+
 def test_hw_bridge_refuses_a_signed_over_limit_command(tmp_path, secret):
     signer, path = secret
     with DeviceSim(tmp_path) as dev:
-        procs = start_nodes(tmp_path, path, (('airspring_hw_bridge', 'rig'),
-                                             ('airspring_hw_bridge', 'pressure_controller')),
-                            extra=('-p', f'hw.port:={dev.port}'))
+        procs = start_bridges(tmp_path, path, dev)
         try:
             counts = drive(signer, lambda: [e['stroke'] for e in dev.moves()])
         finally:
@@ -176,13 +187,11 @@ def test_hw_bridge_checks_its_first_commands_increment_from_the_actuators_stroke
     """A bridge activated mid-test (restarted, or a --resume) takes the actuator's measured
     stroke as the start of its first increment: a first command 50 mm from where the machine
     stands (0 mm) is refused with a valid tag (10 mm allowed), one 4 mm away is applied. The
-    device never sees the refused one (the first command was checked against max_stroke
-    only)."""
+    device never sees the refused one (before, a first command was checked against
+    max_stroke only, and the 50 mm move was applied)."""
     signer, path = secret
     with DeviceSim(tmp_path) as dev:
-        procs = start_nodes(tmp_path, path, (('airspring_hw_bridge', 'rig'),
-                                             ('airspring_hw_bridge', 'pressure_controller')),
-                            extra=('-p', f'hw.port:={dev.port}'))
+        procs = start_bridges(tmp_path, path, dev)
         try:
             with ros_node('bypass') as (node, ex):
                 events, reactions = [], {}
@@ -191,12 +200,7 @@ def test_hw_bridge_checks_its_first_commands_increment_from_the_actuators_stroke
                 node.create_subscription(ReactionMeasurement, topology.REACTION,
                                          lambda m: reactions.setdefault(m.step, m),
                                          qos(topology.STEP_QOS))
-                cmd = node.create_publisher(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
-                                            qos(topology.STEP_QOS))
-                sp = node.create_publisher(PressureSetpoint, topology.PRESSURE_SETPOINT,
-                                           qos(topology.STEP_QOS))
-                assert spin_until(ex, lambda: cmd.get_subscription_count() >= 1
-                                  and sp.get_subscription_count() >= 1, 60.0)
+                cmd, sp = command_publishers(node, ex)
                 sp.publish(signer.sign(SP, PressureSetpoint(step=7, pressure_gauge=2.0e5)))
                 for _ in range(30):  # re-sent until the rig's LimitEvent writer has matched
                     cmd.publish(signer.sign(CMD, DisplacementCommand(step=7, stroke=0.05)))
@@ -319,13 +323,8 @@ def test_a_repeat_that_comes_while_the_answer_is_delayed_is_not_answered_before_
             reactions = []
             node.create_subscription(ReactionMeasurement, topology.REACTION, reactions.append,
                                      qos(topology.STEP_QOS))
-            cmd = node.create_publisher(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
-                                        qos(topology.STEP_QOS))
-            sp = node.create_publisher(PressureSetpoint, topology.PRESSURE_SETPOINT,
-                                       qos(topology.STEP_QOS))
-            assert spin_until(ex, lambda: cmd.get_subscription_count() >= 1
-                              and sp.get_subscription_count() >= 1
-                              and node.count_publishers(topology.REACTION) >= 1, 60.0)
+            cmd, sp = command_publishers(node, ex)
+            assert spin_until(ex, lambda: node.count_publishers(topology.REACTION) >= 1, 60.0)
 
             def send(step, stroke):
                 sp.publish(signer.sign(SP, PressureSetpoint(step=step, pressure_gauge=2.0e5)))
