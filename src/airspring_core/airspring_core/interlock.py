@@ -192,6 +192,15 @@ class Interlock:
                                 f'{self.tripped.step} ({self.tripped.limit}); restart the node')
         for limit in self.checked:
             since = ''
+            if limit == 'max_pressure' and value < 0.0:
+                # (|p| is bounded above; a set-point below ambient is refused as well: a
+                # regulator cannot draw the bellows to a vacuum)
+                refusal = self._refuse(step, limit, value, 0.0, self.limits.action(limit),
+                                       f'{what} refused: {self.field} {value:.6g} {unit} is '
+                                       f'below 0 {unit}: a regulator cannot draw a vacuum')
+                if refusal.refusal.action == ACTION_ABORT:
+                    self.tripped = refusal.refusal
+                return refusal
             if limit != 'max_stroke_increment':
                 amount = abs(value)
             elif self.last is not None:

@@ -535,7 +535,8 @@ class PseudoDynamicLoop:
                 return self._trip(self._named(j, LimitTrip(
                     step, 'model', u[j], math.nan, False,
                     f'step {step}: stroke {u[j]:.6g} m: {exc}')))
-            trip = self._named(j, self._check('max_pressure', abs(p[j]), step))
+            trip = self._named(j, self._check('max_pressure', abs(p[j]), step)
+                               or self._below_ambient(p[j], step))
             if trip is not None:
                 return self._trip(trip)
         return self._issue(Command(step, t, u, tuple(p)))
@@ -554,6 +555,16 @@ class PseudoDynamicLoop:
         return LimitTrip(step, limit, value, threshold, hold,
                          f'{limit} exceeded at step {step}: {value:.6g} {unit} > '
                          f'{threshold:.6g} {unit}')
+
+    def _below_ambient(self, pressure_gauge: float, step: int) -> Optional[LimitTrip]:
+        """A set-point below 0 Pa gauge trips `max_pressure` too (its policy): a regulator
+        cannot draw the bellows to a vacuum, and the rig side refuses it (interlock)."""
+        if pressure_gauge >= 0.0:
+            return None
+        return LimitTrip(step, 'max_pressure', pressure_gauge, 0.0,
+                         self.params['max_pressure_policy'] == 'hold',
+                         f'pressure set-point at step {step}: {pressure_gauge:.6g} Pa gauge is '
+                         'below 0 Pa gauge: a regulator cannot draw a vacuum')
 
     def _trip(self, trip: LimitTrip) -> None:
         self.trip = trip

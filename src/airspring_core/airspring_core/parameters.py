@@ -149,8 +149,8 @@ SAFETY_PARAMETERS = (
           low=0.0),
     Param('max_force', 50000.0, 'N', 'safety limit: largest measured force magnitude (the '
           'paper\'s machine: 50 kN)', low=0.0),
-    Param('max_pressure', 1.0e6, 'Pa', 'safety limit: largest pressure set-point, gauge',
-          low=0.0),
+    Param('max_pressure', 1.0e6, 'Pa', 'safety limit: largest pressure set-point, gauge (one '
+          'below 0 trips it too)', low=0.0),
     Param('max_stroke_policy', 'abort', '', 'what max_stroke does when exceeded',
           choices=interlock.POLICIES),
     Param('max_stroke_increment_policy', 'abort', '', 'what max_stroke_increment does when '

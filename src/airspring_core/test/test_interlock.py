@@ -84,6 +84,19 @@ def test_pressure_controller_checks_max_pressure():
     assert 'Pa gauge' in v.refusal.reason and v.refusal.node == 'pressure_controller'
 
 
+def test_pressure_controller_refuses_a_set_point_below_ambient():
+    pc = il.Interlock('pressure_controller', SP, il.Limits.from_params(PARAMS))
+    assert pc.check(SimpleNamespace(step=0, pressure_gauge=0.0, test_id='', tag=b'')).kind \
+        == il.APPLY                                       # ambient itself is a set-point
+    v = pc.check(SimpleNamespace(step=1, pressure_gauge=-1.0, test_id='', tag=b''))
+    assert v.kind == il.REFUSE and pc.last == (0, 0.0)
+    assert (v.refusal.limit, v.refusal.value, v.refusal.threshold, v.refusal.action) == \
+        ('max_pressure', -1.0, 0.0, il.ACTION_HOLD)       # the max_pressure policy: hold
+    assert v.refusal.reason == ('pressure_controller: PressureSetpoint for step 1 refused: '
+                                'pressure_gauge -1 Pa gauge is below 0 Pa gauge: a regulator '
+                                'cannot draw a vacuum')
+
+
 def test_force_check(rig):
     assert rig.check_force(3, 49999.0) is None
     r = rig.check_force(3, -50001.0)

@@ -594,3 +594,21 @@ def test_each_command_carries_its_step_s_time():
     for n in range(1, 5):
         cmd = answer(lp, cmd)
         assert cmd.step == n and cmd.time == pytest.approx(n * lp.experiment.dt, abs=1e-15)
+
+
+def test_a_set_point_below_ambient_trips_the_pressure_limit_before_it_is_sent():
+    # 1 kPa gauge in the bellows, 101,325 Pa ambient, and a 2 kN pull: the spring extends, its
+    # gas expands and the gas-law set-point falls below ambient, which no regulator can make.
+    lp = sdof(p_ambient=101325.0, p0_gauge=1000.0, force=-2000.0, duration=0.2,
+              max_stroke=0.05, max_stroke_increment=0.05)
+    cmd, sent = lp.start(), []
+    while cmd is not None:
+        sent.append(cmd.pressure_gauge)
+        cmd = answer(lp, cmd)
+    t = lp.trip
+    assert (t.limit, t.threshold, t.hold) == ('max_pressure', 0.0, False)
+    assert -101325.0 < t.value < 0.0                     # sub-ambient, above a full vacuum
+    assert min(sent) >= 0.0 and len(sent) == t.step      # never sent; steps 0 .. t.step - 1
+    assert lp.state == loop.ABORTED and lp.last.step == t.step - 1 and lp.last.strokes[0] < 0.0
+    assert lp.reason == (f'pressure set-point at step {t.step}: {t.value:.6g} Pa gauge is below '
+                         '0 Pa gauge: a regulator cannot draw a vacuum')
