@@ -3,20 +3,30 @@ puts the same fields on the wire as a list of ints did, a received tag reads bac
 bytes, and every form of a tag (array, list, bytes) gives the same bytes and the same verdict."""
 
 import numpy as np
-from airspring_msgs.msg import DisplacementCommand, PressureSetpoint
+from airspring_msgs.msg import (DisplacementCommand, PressureMeasurement, PressureSetpoint,
+                                ReactionMeasurement)
 from rclpy.serialization import deserialize_message, serialize_message
 
 from airspring_core import auth
 
 CMD = 'airspring_msgs/msg/DisplacementCommand'
 SP = 'airspring_msgs/msg/PressureSetpoint'
+REACTION = 'airspring_msgs/msg/ReactionMeasurement'
+PRESSURE = 'airspring_msgs/msg/PressureMeasurement'
+# A field each type's tag covers, and a changed value for it.
+CHANGED = {CMD: ('stroke', 0.5), SP: ('pressure_gauge', 3.0e5), REACTION: ('force', 1.0e4),
+           PRESSURE: ('settled', False)}
 
 
 def test_signed_messages_serialize_as_with_a_list_tag_and_verify_after_the_wire():
     signer = auth.Signer(auth.new_credentials())
     for name, cls, fields in ((CMD, DisplacementCommand, dict(step=7, time=0.007,
                                                             stroke=-0.0123)),
-                              (SP, PressureSetpoint, dict(step=7, pressure_gauge=2.5e5))):
+                              (SP, PressureSetpoint, dict(step=7, pressure_gauge=2.5e5)),
+                              (REACTION, ReactionMeasurement, dict(step=7, stroke=-0.0123,
+                                                                   force=2.4e4)),
+                              (PRESSURE, PressureMeasurement, dict(step=7, pressure_gauge=2.5e5,
+                                                                   settled=True))):
         msg = signer.sign(name, cls(**fields))
         assert isinstance(msg.tag, np.ndarray) and msg.tag.dtype == np.uint8
         assert msg.tag.tobytes() == signer.tag(name, msg) and len(msg.tag) == auth.TAG_SIZE
@@ -27,10 +37,8 @@ def test_signed_messages_serialize_as_with_a_list_tag_and_verify_after_the_wire(
         assert got == deserialize_message(serialize_message(as_list), cls) == as_list
         assert got.tag.tobytes() == signer.tag(name, as_list)
         assert signer.check(name, got) == ''
-        if name == CMD:
-            got.stroke = 0.5
-        else:
-            got.pressure_gauge = 3.0e5
+        field, value = CHANGED[name]
+        setattr(got, field, value)
         assert signer.check(name, got) == 'bad tag'  # a changed field fails the tag
 
 

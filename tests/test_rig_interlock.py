@@ -22,6 +22,8 @@ from test_hw_bridge import CASE, DeviceSim
 
 CMD = 'airspring_msgs/msg/DisplacementCommand'
 SP = 'airspring_msgs/msg/PressureSetpoint'
+REACTION = 'airspring_msgs/msg/ReactionMeasurement'
+PRESSURE = 'airspring_msgs/msg/PressureMeasurement'
 # Increment and pressure hold (the node refuses, the test could go on), stroke aborts (latches).
 LIMITS = {'max_stroke': 0.1, 'max_stroke_increment': 0.01, 'max_pressure': 1.0e6,
           'max_stroke_policy': 'abort', 'max_stroke_increment_policy': 'hold',
@@ -115,6 +117,10 @@ def drive(signer, held):
         send(2, 0.012, 3.0e5)
         assert spin_until(ex, lambda: 2 in reactions and 2 in pressures, 30.0)
         assert reactions[2].stroke == pytest.approx(0.012, abs=1e-6)
+        # The answers carry the test's id and a valid tag (the integrator refuses any other).
+        assert (signer.check(REACTION, reactions[2]), signer.check(PRESSURE, pressures[2])) \
+            == ('', '')
+        assert reactions[2].test_id == pressures[2].test_id == signer.test_id
         # A future step, valid tag: out of sequence.
         send(40, 0.013)
         e = event(3)
@@ -224,6 +230,39 @@ def test_hw_bridge_checks_its_first_commands_increment_from_the_actuators_stroke
         moves = [(m['step'], m['stroke']) for m in dev.moves()]
         assert [step for step, _ in moves] == [7]  # (a float32 register: 0.004 to 2e-10 m)
         assert moves[0][1] == pytest.approx(0.004, abs=1e-9)
+
+
+def test_hw_rig_refuses_a_pressure_measurement_that_is_not_the_tests(tmp_path, secret):
+    """The hardware rig waits for each step's pressure (hw.wait_for_pressure) on the pressure
+    controller's PressureMeasurement: one without the test's tag is refused and reported, so a
+    stranger's cannot release that wait; the controller's own, signed, is taken."""
+    signer, path = secret
+    with DeviceSim(tmp_path) as dev:
+        procs = start_bridges(tmp_path, path, dev)
+        try:
+            with ros_node('stranger') as (node, ex):
+                events = []
+                node.create_subscription(LimitEvent, topology.LIMIT_EVENT, events.append,
+                                         qos(topology.LATCHED_QOS))
+                pub = node.create_publisher(PressureMeasurement, topology.PRESSURE,
+                                            qos(topology.STEP_QOS))
+                forged = [PressureMeasurement(step=500, pressure_gauge=2.0e5, settled=True),
+                          PressureMeasurement(step=501, pressure_gauge=2.0e5, settled=True,
+                                              test_id=signer.test_id, tag=[7] * 32)]
+                for _ in range(30):  # re-sent until the rig's LimitEvent writer has matched
+                    for msg in forged:
+                        pub.publish(msg)
+                    if spin_until(ex, lambda: len({e.step for e in events}) >= 2, 2.0):
+                        break
+        finally:
+            stop_nodes(procs)
+    got = {e.step: e for e in events}
+    assert sorted(got) == [500, 501]
+    assert {(e.node, e.limit, e.action) for e in events} == {
+        ('rig', 'authentication', LimitEvent.ACTION_REPORT)}
+    assert got[500].reason == ('rig: PressureMeasurement for step 500 refused: no test id '
+                               '(unauthenticated)')
+    assert got[501].reason == 'rig: PressureMeasurement for step 501 refused: bad tag'
 
 
 def test_the_integrator_holds_when_the_rig_refuses(tmp_path, secret):

@@ -6,7 +6,9 @@ group or others may read is refused), never on a command line, in a parameter va
 bag: the nodes are given the file's path. The integrator tags each DisplacementCommand and
 PressureSetpoint with HMAC-SHA256 over a canonical byte encoding of the message's type name, the
 test id and its fields; the rigs, bridges and pressure controllers verify the tag (constant-time
-compare) and refuse a message whose test id or tag is wrong. What this stops and what it does not
+compare) and refuse a message whose test id or tag is wrong. They tag their answers
+(ReactionMeasurement, PressureMeasurement) the same way, and the integrator refuses an answer
+whose test id or tag is wrong. What this stops and what it does not
 is in docs/safety.md.
 """
 
@@ -33,7 +35,14 @@ SIGNED_FIELDS = {
     'airspring_msgs/msg/DisplacementCommand': (('step', 'u64'), ('time', 'f64'),
                                                ('stroke', 'f64')),
     'airspring_msgs/msg/PressureSetpoint': (('step', 'u64'), ('pressure_gauge', 'f64')),
+    # The rig side's answers, tagged by the node that measured them (a bool as 0 or 1).
+    'airspring_msgs/msg/ReactionMeasurement': (('step', 'u64'), ('stroke', 'f64'),
+                                               ('force', 'f64')),
+    'airspring_msgs/msg/PressureMeasurement': (('step', 'u64'), ('pressure_gauge', 'f64'),
+                                               ('settled', 'u64')),
 }
+# The tagged answers (the rest of SIGNED_FIELDS are the integrator's commands).
+MEASUREMENTS = ('airspring_msgs/msg/ReactionMeasurement', 'airspring_msgs/msg/PressureMeasurement')
 
 
 @dataclass(frozen=True)

@@ -62,6 +62,11 @@ COMMANDS = {
     'airspring_msgs/msg/DisplacementCommand': ('stroke', ('max_stroke', 'max_stroke_increment')),
     'airspring_msgs/msg/PressureSetpoint': ('pressure_gauge', ('max_pressure',)),
 }
+# The answer a node publishes to each command type, tagged with the test's id (auth).
+ANSWERS = {
+    'airspring_msgs/msg/DisplacementCommand': 'airspring_msgs/msg/ReactionMeasurement',
+    'airspring_msgs/msg/PressureSetpoint': 'airspring_msgs/msg/PressureMeasurement',
+}
 
 
 @dataclass(frozen=True)
@@ -222,6 +227,22 @@ class Interlock:
         self.last = (step, value)
         return Verdict(APPLY)
 
+    def sign_answer(self, msg):
+        """`msg`, this node's answer to a command (ANSWERS), with the test's id and its tag
+        (auth.Signer.sign; the integrator refuses an answer without them); as it is without
+        authentication. Returns msg."""
+        if self.signer is not None:
+            self.signer.sign(ANSWERS[self.type_name], msg)
+        return msg
+
+    def check_answer(self, type_name: str, msg) -> Optional[Refusal]:
+        """`answer_refusal` of an answer this node takes (the hardware rig waits for the
+        pressure controller's), counted with its refused commands."""
+        refusal = answer_refusal(self.node, self.signer, type_name, msg, self.rejected)
+        if refusal is not None:
+            self.rejected += 1
+        return refusal
+
     def check_force(self, step: int, force: float) -> Optional[Refusal]:
         """A refusal when a measured force [N] exceeds `max_force` (or is not finite); the
         measurement is still reported, the refusal tells the integrator to hold or abort."""
@@ -239,6 +260,23 @@ class Interlock:
         self.rejected += 1
         return Verdict(REFUSE, Refusal(self.node, step, limit, value, threshold, action, reason,
                                        self.rejected))
+
+
+def answer_refusal(node: str, signer: Optional[Signer], type_name: str, msg,
+                   rejected: int) -> Optional[Refusal]:
+    """None when answer `msg` (a ReactionMeasurement or PressureMeasurement: ANSWERS) carries
+    this test's id and a valid tag, or when there is no authentication (`signer` None); else
+    the refusal (ACTION_REPORT: the answer is dropped and the test waits for the rig side's
+    own), the `rejected + 1`-th of `node`."""
+    if signer is None:
+        return None
+    why = signer.check(type_name, msg)
+    if not why:
+        return None
+    step = int(msg.step)
+    return Refusal(node, step, AUTHENTICATION, math.nan, math.nan, ACTION_REPORT,
+                   f'{node}: {type_name.rsplit("/", 1)[-1]} for step {step} refused: {why}',
+                   rejected + 1)
 
 
 def for_node(node: str, type_name: str, params: Mapping) -> Interlock:

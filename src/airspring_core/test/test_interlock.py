@@ -150,3 +150,33 @@ def test_a_measured_reference_checks_the_first_commands_increment(rig):
     new_test = il.Interlock('rig', CMD, il.Limits.from_params(PARAMS))
     new_test.reference = 0.075
     assert new_test.check(cmd(0, 0.0)).kind == il.APPLY
+
+
+def test_an_answer_without_the_tests_tag_is_refused_and_a_signed_one_taken():
+    creds = auth.new_credentials()
+    signer = auth.Signer(creds)
+    rig = il.Interlock('rig', CMD, il.Limits.from_params(PARAMS), signer)
+    reaction = rig.sign_answer(SimpleNamespace(step=4, stroke=0.01, force=2.0e4, test_id='',
+                                               tag=b''))
+    assert reaction.test_id == creds.test_id
+    assert il.answer_refusal('integrator', signer, il.ANSWERS[CMD], reaction, 0) is None
+    forged = SimpleNamespace(step=4, stroke=0.01, force=4.0e4, test_id=creds.test_id,
+                             tag=reaction.tag)                # the tag of another force
+    r = il.answer_refusal('integrator', signer, il.ANSWERS[CMD], forged, 2)
+    assert (r.node, r.step, r.limit, r.action, r.rejected_messages) == (
+        'integrator', 4, il.AUTHENTICATION, il.ACTION_REPORT, 3)
+    assert r.reason == 'integrator: ReactionMeasurement for step 4 refused: bad tag'
+    other = auth.Signer(auth.new_credentials())               # another test's node
+    assert 'is not this test' in il.answer_refusal(
+        'integrator', signer, il.ANSWERS[CMD], other.sign(il.ANSWERS[CMD], SimpleNamespace(
+            step=4, stroke=0.01, force=2.0e4)), 0).reason
+    assert il.answer_refusal('integrator', None, il.ANSWERS[CMD], forged, 0) is None
+    # A node's refused answers count with its refused commands.
+    pc = il.Interlock('rig', SP, il.Limits.from_params(PARAMS), signer)
+    assert pc.check(SimpleNamespace(step=0, pressure_gauge=1.0e5, test_id='', tag=b'')).kind \
+        == il.REFUSE
+    assert pc.check_answer(il.ANSWERS[SP], SimpleNamespace(
+        step=9, pressure_gauge=1.0e5, settled=True, test_id='', tag=b'')).rejected_messages == 2
+    assert pc.rejected == 2
+    unsigned = il.Interlock('rig', CMD, il.Limits.from_params(PARAMS))
+    assert unsigned.sign_answer(SimpleNamespace(step=0, test_id='')).test_id == ''

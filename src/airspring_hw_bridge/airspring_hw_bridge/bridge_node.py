@@ -256,6 +256,7 @@ class BridgeNode(LifecycleNode):
             with self._lock:
                 self._current = None
                 if msg is not None and not self._stop.is_set():
+                    self.interlock.sign_answer(msg)
                     self._answered = (job[0], msg)
                     msg.header.stamp = header_stamp(self.get_clock())
                     self._out.publish(msg)

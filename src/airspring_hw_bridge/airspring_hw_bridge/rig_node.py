@@ -50,6 +50,11 @@ class HwRigNode(BridgeNode):
         ]
 
     def _on_pressure(self, msg: PressureMeasurement) -> None:
+        # (only the test's pressure controller's: a stranger's would release hw.wait_for_pressure)
+        refusal = self.interlock.check_answer('airspring_msgs/msg/PressureMeasurement', msg)
+        if refusal is not None:
+            publish_refusal(self, self._limit_pub, refusal)
+            return
         with self._pressure_seen:
             self._pressure_step = max(self._pressure_step, msg.step)
             self._pressure_seen.notify_all()

@@ -28,11 +28,14 @@ from rclpy.node import Node
 from std_msgs.msg import Int64, String
 from std_srvs.srv import Trigger
 
-from airspring_core import loop
+from airspring_core import interlock, loop
 from airspring_integrator import config
 from airspring_integrator.status_bytes import stamp_ns
 from airspring_core import topology
-from airspring_ros import MatchReport, declare, header_stamp, qos, run_node
+from airspring_ros import MatchReport, declare, header_stamp, publish_refusal, qos, run_node
+
+REACTION_TYPE = 'airspring_msgs/msg/ReactionMeasurement'
+PRESSURE_TYPE = 'airspring_msgs/msg/PressureMeasurement'
 
 SOFTWARE_VERSION = '0.1.0'
 # [s] the longest the node waits at the end for its final status to be committed by the recorder
@@ -74,7 +77,7 @@ class IntegratorNode(Node):
         self.params = params
         self._specimens = self.loop.specimens
         self._signer = auth.signer_from(params)
-        self._rejected = {}  # node -> messages it refused (its latest LimitEvent)
+        self._rejected = {}  # node -> messages it refused (its latest LimitEvent; this one's)
         if params['resume_from']:
             from airspring_integrator.bag import specimen_series
             rec = specimen_series(params['resume_from'], self._specimens)
@@ -167,6 +170,8 @@ class IntegratorNode(Node):
         topic = self._answer_topics[j][0]
 
         def on_reaction(msg: ReactionMeasurement, recorded: bool = False) -> None:
+            if not recorded and self._refused(REACTION_TYPE, msg):
+                return
             if not recorded and self._receipts.gates(topic):
                 self._offer(topic, msg, lambda: on_reaction(msg, True))
                 return
@@ -177,11 +182,28 @@ class IntegratorNode(Node):
         topic = self._answer_topics[j][1]
 
         def on_pressure(msg: PressureMeasurement, recorded: bool = False) -> None:
+            if not recorded and self._refused(PRESSURE_TYPE, msg):
+                return
             if not recorded and self._receipts.gates(topic):
                 self._offer(topic, msg, lambda: on_pressure(msg, True))
                 return
             self._after(self.loop.on_pressure(msg.step, msg.pressure_gauge, msg.settled, j))
         return on_pressure
+
+    def _refused(self, type_name: str, msg) -> bool:
+        """True for an answer without this test's id and a valid tag (a stranger's, or a rig
+        side without the test's secret): never given to the loop, counted in the status's
+        rejected_messages and reported as a LimitEvent (ACTION_REPORT); the test goes on and
+        waits for the rig side's own answer."""
+        name = self.get_name()
+        refusal = interlock.answer_refusal(name, self._signer, type_name, msg,
+                                           self._rejected.get(name, 0))
+        if refusal is None:
+            return False
+        self._rejected[name] = refusal.rejected_messages
+        publish_refusal(self, self._limit_pub, refusal)
+        self._publish_status()
+        return True
 
     def _offer(self, topic: str, msg, deliver) -> None:
         """An answer on a gated topic (since a watchdog hold, or a new writer seen while the

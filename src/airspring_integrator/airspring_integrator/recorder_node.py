@@ -18,9 +18,11 @@ While the test holds (a HOLDING status), the recorder publishes on `recorder/rec
 and header stamp of the last message it recorded on each answer topic (reaction, pressure:
 airspring_core.receipts), at the hold's first status and after each answer: after a watchdog hold
 the integrator accepts a specimen's answers only once the recorder has them.
-With `auth_file` set the recorder verifies each command's and set-point's test id and tag
-(airspring_core.auth) and records one that fails under `<topic>_rejected` instead: the bag holds
-everything, and nothing that reads a command topic (report, replay, resume) ever uses it.
+With `auth_file` set the recorder verifies the test id and tag (airspring_core.auth) of each
+command, set-point, reaction and pressure measurement that comes over DDS (one published in its
+own process is one of the test's nodes') and records one that fails under `<topic>_rejected`
+instead: the bag holds everything, and nothing that reads those topics (report, replay, resume)
+ever uses it.
 """
 
 import importlib
@@ -42,6 +44,9 @@ from airspring_core import topology
 from airspring_core.topology import (DISPLACEMENT_COMMAND, EXIT_ABORTED, PRESSURE_SETPOINT,
                                      RECORDER_COMMITTED, RECORDER_FINAL, STATUS, TEST_PARAMETERS)
 from airspring_ros import MatchReport, now_ns, qos, run_node
+
+# The topics whose messages carry the test's id and tag (auth.SIGNED_FIELDS).
+SIGNED_TOPICS = (DISPLACEMENT_COMMAND, PRESSURE_SETPOINT, topology.REACTION, topology.PRESSURE)
 
 PARAMETERS_QOS = qos(topology.PARAMETERS_QOS)
 LATCHED_QOS = qos(topology.LATCHED_QOS)  # the last 10 kept for a late reader
@@ -169,7 +174,7 @@ class Recorder(Node):
         name = _base_name(name, self._specimens)
         is_status = name == STATUS
         is_parameters = name == TEST_PARAMETERS
-        signed = self._signer is not None and name in (DISPLACEMENT_COMMAND, PRESSURE_SETPOINT)
+        signed = self._signer is not None and name in SIGNED_TOPICS
         cls = message_class(type_name) if signed else None
         # The step's own messages wait for its status (one commit per step); a status, a limit
         # event and the parameters are committed at once.
@@ -193,8 +198,8 @@ class Recorder(Node):
             if self.failed is not None:
                 return False
             where = topic
-            if signed and self._signer.check(
-                    type_name, msg if msg is not None else deserialize_message(data, cls)):
+            if signed and msg is None and self._signer.check(
+                    type_name, deserialize_message(data, cls)):
                 where = topic + REJECTED_SUFFIX
                 self.rejected += 1
             try:

@@ -162,10 +162,11 @@ class PreflightError(ValueError):
 
 
 # Bag size of the sim backend, measured: `airspring run --case paper-step-10kN --set duration=2`
-# wrote 1,564,299 bytes for 2001 steps (782 bytes/step, with the commands' test id and 32-byte
-# tag; 604 before them, tests/test_failures.py measures it). The WAL and
+# wrote 1,905,824 bytes for 2001 steps (952 bytes/step, with the commands' and the answers' test
+# id and 32-byte tag; 782 with the commands' only, 604 before them; tests/test_failures.py
+# measures it). The WAL and
 # its index add up to SQLite's autocheckpoint (1000 pages of 4 KiB) while the bag is written.
-BAG_BYTES_PER_STEP = 782
+BAG_BYTES_PER_STEP = 952
 BAG_OVERHEAD_BYTES = 64 * 1024 + 1000 * 4096 + 32 * 1024
 
 

@@ -12,3 +12,11 @@ float64 pressure_gauge
 
 # True when the pressure is within the controller's tolerance of the set-point.
 bool settled
+
+# Id of the test this measurement belongs to (the test_id of the command it answers; not secret).
+string test_id
+
+# HMAC-SHA256 tag over the type name, test_id and the fields above but the header
+# (airspring_core.auth), keyed with the test's secret: the integrator refuses a measurement
+# without a valid one. All zero when the test runs without authentication.
+uint8[32] tag

@@ -15,3 +15,11 @@ float64 stroke
 
 # Restoring force of the spring (load cell), compression positive [N].
 float64 force
+
+# Id of the test this measurement belongs to (the test_id of the command it answers; not secret).
+string test_id
+
+# HMAC-SHA256 tag over the type name, test_id and the fields above but the header
+# (airspring_core.auth), keyed with the test's secret: the integrator refuses a measurement
+# without a valid one. All zero when the test runs without authentication.
+uint8[32] tag

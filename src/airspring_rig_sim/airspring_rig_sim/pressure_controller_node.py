@@ -109,6 +109,7 @@ class PressureControllerNode(SimLifecycleNode):
         out.step = msg.step
         out.pressure_gauge = result.pressure_gauge
         out.settled = result.settled
+        self._interlock.sign_answer(out)
         self._last = (msg.step, out)
         delay = result.settle_time * self._time_scale
         if delay <= 0.0:
@@ -121,8 +122,8 @@ class PressureControllerNode(SimLifecycleNode):
         if not self._forward or msg.step != self._forwarded or (
                 self._last is not None and self._last[0] == msg.step):
             return
-        out = PressureMeasurement(step=msg.step, pressure_gauge=msg.pressure_gauge,
-                                  settled=msg.settled)
+        out = self._interlock.sign_answer(PressureMeasurement(
+            step=msg.step, pressure_gauge=msg.pressure_gauge, settled=msg.settled))
         self._last = (msg.step, out)
         self._publish(out)
 

@@ -9,14 +9,15 @@ from airspring_msgs.msg import (DisplacementCommand, PressureMeasurement, Pressu
                                 ReactionMeasurement)
 from rclpy.node import Node
 
-from airspring_core import topology
-from airspring_core.parameters import Param
+from airspring_core import auth, topology
+from airspring_core.parameters import SAFETY_PARAMETERS, Param
 from airspring_core.rig.rig_model import RecordedSpecimen
 from airspring_core.step_gate import IGNORED, StepGate
 from airspring_ros import MatchReport, declare, header_stamp, qos, run_node
 
 PARAMETERS = (
     Param('replay_table', '', '', 'CSV with columns stroke_m, force_N, pressure_gauge_Pa'),
+    *(p for p in SAFETY_PARAMETERS if p.name == auth.PARAMETER),
 )
 
 
@@ -30,6 +31,9 @@ class ReplayRigNode(Node):
             raise ValueError('replay_table must name a CSV file (stroke_m, force_N, '
                              'pressure_gauge_Pa)')
         self._specimen = RecordedSpecimen.from_csv(cfg['replay_table'])
+        # Its answers carry the test's id and tag, as a rig's do (it moves nothing, so it
+        # checks no command's).
+        self._signer = auth.signer_from(cfg)
         self._strokes = {}
         self._setpoint_step = None
         self._command_gate = StepGate(topology.DISPLACEMENT_COMMAND)
@@ -56,7 +60,8 @@ class ReplayRigNode(Node):
             self.get_logger().warn(f'step {msg.step}: {exc}')
             return
         self._strokes = {msg.step: msg.stroke}
-        out = ReactionMeasurement(step=msg.step, stroke=msg.stroke, force=force)
+        out = self._signed('airspring_msgs/msg/ReactionMeasurement',
+                           ReactionMeasurement(step=msg.step, stroke=msg.stroke, force=force))
         out.header.stamp = header_stamp(self.get_clock())
         self._reaction.publish(out)
         if self._setpoint_step == msg.step:
@@ -74,9 +79,13 @@ class ReplayRigNode(Node):
 
     def _answer_pressure(self, step: int) -> None:
         p = self._specimen.pressure_gauge(self._strokes[step])
-        out = PressureMeasurement(step=step, pressure_gauge=p, settled=True)
+        out = self._signed('airspring_msgs/msg/PressureMeasurement',
+                           PressureMeasurement(step=step, pressure_gauge=p, settled=True))
         out.header.stamp = header_stamp(self.get_clock())
         self._pressure.publish(out)
+
+    def _signed(self, type_name: str, msg):
+        return msg if self._signer is None else self._signer.sign(type_name, msg)
 
 
 def main(args=None):

@@ -113,7 +113,8 @@ class RigNode(SimLifecycleNode):
         if saturated:
             self.get_logger().error(f'load cell saturated at step {step}: {msg.force} N beyond '
                                     f'{self._cell.capacity} N')
-        out = ReactionMeasurement(step=step, stroke=stroke, force=force)
+        out = self._interlock.sign_answer(ReactionMeasurement(step=step, stroke=stroke,
+                                                              force=force))
         self._pending = None
         self._answered = (step, out)
         if delay <= 0.0:
