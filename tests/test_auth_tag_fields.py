@@ -13,6 +13,7 @@ CMD = 'airspring_msgs/msg/DisplacementCommand'
 SP = 'airspring_msgs/msg/PressureSetpoint'
 REACTION = 'airspring_msgs/msg/ReactionMeasurement'
 PRESSURE = 'airspring_msgs/msg/PressureMeasurement'
+TOPIC = '/fl/reaction'  # (any fully qualified topic: the tag is bound to it)
 # A field each type's tag covers, and a changed value for it.
 CHANGED = {CMD: ('stroke', 0.5), SP: ('pressure_gauge', 3.0e5), REACTION: ('force', 1.0e4),
            PRESSURE: ('settled', False)}
@@ -27,19 +28,19 @@ def test_signed_messages_serialize_as_with_a_list_tag_and_verify_after_the_wire(
                                                                    force=2.4e4)),
                               (PRESSURE, PressureMeasurement, dict(step=7, pressure_gauge=2.5e5,
                                                                    settled=True))):
-        msg = signer.sign(name, cls(**fields))
+        msg = signer.sign(name, TOPIC, cls(**fields))
         assert isinstance(msg.tag, np.ndarray) and msg.tag.dtype == np.uint8
-        assert msg.tag.tobytes() == signer.tag(name, msg) and len(msg.tag) == auth.TAG_SIZE
+        assert msg.tag.tobytes() == signer.tag(name, TOPIC, msg) and len(msg.tag) == auth.TAG_SIZE
         as_list = cls(**fields)
-        as_list.test_id, as_list.tag = signer.test_id, list(signer.tag(name, msg))
+        as_list.test_id, as_list.tag = signer.test_id, list(signer.tag(name, TOPIC, msg))
         # (compared after the wire: CDR padding bytes are not defined)
         got = deserialize_message(serialize_message(msg), cls)
         assert got == deserialize_message(serialize_message(as_list), cls) == as_list
-        assert got.tag.tobytes() == signer.tag(name, as_list)
-        assert signer.check(name, got) == ''
+        assert got.tag.tobytes() == signer.tag(name, TOPIC, as_list)
+        assert signer.check(name, TOPIC, got) == ''
         field, value = CHANGED[name]
         setattr(got, field, value)
-        assert signer.check(name, got) == 'bad tag'  # a changed field fails the tag
+        assert signer.check(name, TOPIC, got) == 'bad tag'  # a changed field fails the tag
 
 
 def test_every_form_of_a_tag_gives_the_same_bytes():

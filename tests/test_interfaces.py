@@ -153,16 +153,18 @@ def test_commands_carry_the_test_id_and_a_32_byte_tag_that_verifies_after_cdr():
     store = get_typestore(Stores.ROS2_JAZZY)
     store.register({k: v for path in MSG_FILES for k, v in get_types_from_msg(
         path.read_text(), f'airspring_msgs/msg/{path.stem}').items()})
+    topic = '/displacement_command'
     for cls, name in ((generated.DisplacementCommand, 'airspring_msgs/msg/DisplacementCommand'),
                       (generated.PressureSetpoint, 'airspring_msgs/msg/PressureSetpoint')):
         msg = sample(cls)
         assert cls.get_fields_and_field_types()['tag'] == 'uint8[32]'
-        signer.sign(name, msg)
+        signer.sign(name, topic, msg)
         raw = serialize_message(msg)
-        assert signer.check(name, deserialize_message(raw, cls)) == ''
-        assert signer.check(name, store.deserialize_cdr(raw, name)) == ''
+        assert signer.check(name, topic, deserialize_message(raw, cls)) == ''
+        assert signer.check(name, topic, store.deserialize_cdr(raw, name)) == ''
         msg.step += 1
-        assert signer.check(name, deserialize_message(serialize_message(msg), cls)) == 'bad tag'
+        assert signer.check(name, topic, deserialize_message(serialize_message(msg),
+                                                             cls)) == 'bad tag'
     assert generated.LimitEvent.ACTION_REPORT == 2
     assert 'node' in generated.LimitEvent.get_fields_and_field_types()
     assert 'rejected_messages' in generated.TestStatus.get_fields_and_field_types()

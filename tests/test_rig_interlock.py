@@ -30,6 +30,18 @@ LIMITS = {'max_stroke': 0.1, 'max_stroke_increment': 0.01, 'max_pressure': 1.0e6
           'max_pressure_policy': 'hold'}
 
 
+def command(signer, step, stroke, time=0.0):
+    """A DisplacementCommand signed as the integrator signs it (its tag covers the topic)."""
+    return signer.sign(CMD, '/' + topology.DISPLACEMENT_COMMAND,
+                       DisplacementCommand(step=step, time=time, stroke=stroke))
+
+
+def setpoint(signer, step, pressure_gauge):
+    """A PressureSetpoint signed as the integrator signs it."""
+    return signer.sign(SP, '/' + topology.PRESSURE_SETPOINT,
+                       PressureSetpoint(step=step, pressure_gauge=pressure_gauge))
+
+
 @pytest.fixture
 def secret(tmp_path):
     creds = auth.new_credentials()
@@ -82,10 +94,9 @@ def drive(signer, held):
 
         def send(step, stroke=None, pressure=None):
             if pressure is not None:
-                sp.publish(signer.sign(SP, PressureSetpoint(step=step, pressure_gauge=pressure)))
+                sp.publish(setpoint(signer, step, pressure))
             if stroke is not None:
-                cmd.publish(signer.sign(CMD, DisplacementCommand(step=step, time=step * 1e-3,
-                                                                 stroke=stroke)))
+                cmd.publish(command(signer, step, stroke, step * 1e-3))
 
         def event(n):
             assert spin_until(ex, lambda: len(events) >= n, 30.0), [e.reason for e in events]
@@ -118,7 +129,8 @@ def drive(signer, held):
         assert spin_until(ex, lambda: 2 in reactions and 2 in pressures, 30.0)
         assert reactions[2].stroke == pytest.approx(0.012, abs=1e-6)
         # The answers carry the test's id and a valid tag (the integrator refuses any other).
-        assert (signer.check(REACTION, reactions[2]), signer.check(PRESSURE, pressures[2])) \
+        assert (signer.check(REACTION, '/reaction', reactions[2]),
+                signer.check(PRESSURE, '/pressure', pressures[2])) \
             == ('', '')
         assert reactions[2].test_id == pressures[2].test_id == signer.test_id
         # A future step, valid tag: out of sequence.
@@ -207,9 +219,9 @@ def test_hw_bridge_checks_its_first_commands_increment_from_the_actuators_stroke
                                          lambda m: reactions.setdefault(m.step, m),
                                          qos(topology.STEP_QOS))
                 cmd, sp = command_publishers(node, ex)
-                sp.publish(signer.sign(SP, PressureSetpoint(step=7, pressure_gauge=2.0e5)))
+                sp.publish(setpoint(signer, 7, 2.0e5))
                 for _ in range(30):  # re-sent until the rig's LimitEvent writer has matched
-                    cmd.publish(signer.sign(CMD, DisplacementCommand(step=7, stroke=0.05)))
+                    cmd.publish(command(signer, 7, 0.05))
                     if spin_until(ex, lambda: events, 2.0):
                         break
                 e = events[0]
@@ -220,8 +232,8 @@ def test_hw_bridge_checks_its_first_commands_increment_from_the_actuators_stroke
                                          'the measured stroke 0 m'), e.reason
                 for _ in range(15):  # both re-sent, as the watchdog does: the rig waits for
                     # the step's pressure, which may have gone out before it had matched it
-                    sp.publish(signer.sign(SP, PressureSetpoint(step=7, pressure_gauge=2.0e5)))
-                    cmd.publish(signer.sign(CMD, DisplacementCommand(step=7, stroke=0.004)))
+                    sp.publish(setpoint(signer, 7, 2.0e5))
+                    cmd.publish(command(signer, 7, 0.004))
                     if spin_until(ex, lambda: 7 in reactions, 2.0):
                         break
                 assert 7 in reactions and reactions[7].stroke == pytest.approx(0.004, abs=1e-6)
@@ -366,9 +378,8 @@ def test_a_repeat_that_comes_while_the_answer_is_delayed_is_not_answered_before_
             assert spin_until(ex, lambda: node.count_publishers(topology.REACTION) >= 1, 60.0)
 
             def send(step, stroke):
-                sp.publish(signer.sign(SP, PressureSetpoint(step=step, pressure_gauge=2.0e5)))
-                cmd.publish(signer.sign(CMD, DisplacementCommand(step=step, time=step * 1e-3,
-                                                                 stroke=stroke)))
+                sp.publish(setpoint(signer, step, 2.0e5))
+                cmd.publish(command(signer, step, stroke, step * 1e-3))
             for _ in range(30):  # step 0 until its answer is back (the nodes' writers matched)
                 send(0, 0.0)
                 if spin_until(ex, lambda: any(r.step == 0 for r in reactions), 3.0):

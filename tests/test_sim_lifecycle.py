@@ -276,3 +276,48 @@ def test_bellows_answers_only_while_active(start):
     assert forces[1].force == pytest.approx(spring.force_at_pressure(0.015, 280000.0), rel=1e-12)
     assert forces[1].force > forces[0].force > 0.0
     assert proc.poll() is None
+
+
+def test_a_bellows_answer_a_deactivation_cancelled_goes_out_when_the_step_is_asked_again(start):
+    """With its own air (specimen_gas=state) the bellows holds each step for `hold_time` of lab
+    time before it answers; a deactivation in that time cancels the answer. Asked again once
+    active (the rig's re-send of the stroke), it answers the step it applied, stamped now, and
+    does not apply it again: the answer is the step's gas at the first stroke (before, nothing
+    went out and the test held until its abort_timeout)."""
+    proc = start('bellows', 'specimen_gas:=state', "regulator:='off'",
+                  'hold_time:=1.0', 'time_scale:=1.0')
+    with ros_node('bellows_probe') as (node, executor):
+        forces, pressures = [], []
+        node.create_subscription(ReactionMeasurement, topology.SPECIMEN_FORCE, forces.append,
+                                 qos(topology.STEP_QOS))
+        node.create_subscription(PressureMeasurement, topology.SPECIMEN_PRESSURE,
+                                 pressures.append, qos(topology.STEP_QOS))
+        stroke = node.create_publisher(DisplacementCommand, topology.SPECIMEN_STROKE,
+                                       qos(topology.STEP_QOS))
+        setpoint = node.create_publisher(PressureSetpoint, topology.SPECIMEN_PRESSURE_SETPOINT,
+                                         qos(topology.STEP_QOS))
+        transition, state = lifecycle(node, executor, 'bellows')
+        assert transition(Transition.TRANSITION_CONFIGURE)
+        assert transition(Transition.TRANSITION_ACTIVATE)
+        assert spin_until(executor, lambda: stroke.get_subscription_count() == 1
+                          and setpoint.get_subscription_count() == 1, 20.0)
+        setpoint.publish(PressureSetpoint(step=0, pressure_gauge=200000.0))
+        stroke.publish(DisplacementCommand(step=0, stroke=0.004))
+        spin_until(executor, lambda: False, 0.2)  # applied; its answer waits 1 s of hold
+        assert transition(Transition.TRANSITION_DEACTIVATE)
+        spin_until(executor, lambda: False, QUIET + 0.5)
+        assert not forces and not pressures  # cancelled
+        assert transition(Transition.TRANSITION_ACTIVATE)
+        assert spin_until(executor, lambda: stroke.get_subscription_count() == 1, 20.0)
+        # Two re-sends, the first with another stroke: a step applied is never re-applied, and
+        # each repeat gets the applied step's answer (the cancelled one, then that again).
+        stroke.publish(DisplacementCommand(step=0, stroke=0.009))
+        stroke.publish(DisplacementCommand(step=0, stroke=0.004))
+        assert spin_until(executor, lambda: len(forces) == 2 and pressures, 20.0)
+        spin_until(executor, lambda: False, QUIET)
+    assert [(m.step, m.stroke) for m in forces] == [(0, 0.004), (0, 0.004)]
+    assert forces[0] == forces[1]  # the same answer, stamp and all
+    assert [m.step for m in pressures] == [0]
+    assert forces[0].header.stamp.sec > 0 and pressures[0].header.stamp.sec > 0
+    assert forces[0].force > 0.0 and pressures[0].pressure_gauge > 0.0
+    assert proc.poll() is None

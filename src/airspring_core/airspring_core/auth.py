@@ -5,8 +5,10 @@ reaches the test's nodes through a file readable only by its owner (mode 0600; a
 group or others may read is refused), never on a command line, in a parameter value or in the
 bag: the nodes are given the file's path. The integrator tags each DisplacementCommand and
 PressureSetpoint with HMAC-SHA256 over a canonical byte encoding of the message's type name, the
-test id and its fields; the rigs, bridges and pressure controllers verify the tag (constant-time
-compare) and refuse a message whose test id or tag is wrong. They tag their answers
+test id, the fully qualified topic it is published on and its fields (the topic binds a command
+to its specimen: a vehicle's corners share the test's secret); the rigs, bridges and pressure
+controllers verify the tag (constant-time compare) and refuse a message whose test id or tag is
+wrong. They tag their answers
 (ReactionMeasurement, PressureMeasurement) the same way, and the integrator refuses an answer
 whose test id or tag is wrong. What this stops and what it does not
 is in docs/safety.md.
@@ -109,17 +111,21 @@ def _text(value: str) -> bytes:
     return struct.pack('>I', len(raw)) + raw
 
 
-def canonical_bytes(type_name: str, test_id: str, msg) -> bytes:
-    """The bytes that are tagged: type name, test id, then each field of SIGNED_FIELDS in order
-    (length-prefixed UTF-8 text, big-endian integers, IEEE 754 doubles bit for bit).
+def canonical_bytes(type_name: str, test_id: str, topic: str, msg) -> bytes:
+    """The bytes that are tagged: type name, test id, topic, then each field of SIGNED_FIELDS
+    in order (length-prefixed UTF-8 text, big-endian integers, IEEE 754 doubles bit for bit).
 
+    :param topic: the fully qualified topic the message is published on ('/fl/reaction'), as
+        the publisher and every subscriber resolve it: a message tagged for one topic fails on
+        any other (one corner's command on another corner's rig)
     :param msg: any object with the type's fields as attributes (an rclpy or rosbags message)
     """
     try:
         fields = SIGNED_FIELDS[type_name]
     except KeyError:
         raise ValueError(f'{type_name} is not a tagged message type') from None
-    out = [_text(type_name), _text(test_id)]
+    _check_topic(topic)
+    out = [_text(type_name), _text(test_id), _text(topic)]
     for name, kind in fields:
         out.append(_text(name) + _field_bytes(kind, getattr(msg, name)))
     return b''.join(out)
@@ -128,18 +134,24 @@ def canonical_bytes(type_name: str, test_id: str, msg) -> bytes:
 _KINDS = {'u64': ('Q', int), 'f64': ('d', float)}  # canonical field kind -> struct code, type
 
 
-class _Layout:
-    """The canonical bytes of one type under one test id as a single `struct` format: the
-    constant parts (type name, test id, field names, length-prefixed) as fixed-size byte
-    strings between the fields' values, so that a message is packed in one call (a command and
-    a set-point are tagged and checked several times a step)."""
+def _check_topic(topic: str) -> None:
+    if not isinstance(topic, str) or not topic.startswith('/'):
+        raise ValueError(f'a tag needs the fully qualified topic (from "/"), got {topic!r}')
 
-    def __init__(self, type_name: str, test_id: str):
+
+class _Layout:
+    """The canonical bytes of one type under one test id on one topic as a single `struct`
+    format: the constant parts (type name, test id, topic, field names, length-prefixed) as
+    fixed-size byte strings between the fields' values, so that a message is packed in one
+    call (a command and a set-point are tagged and checked several times a step)."""
+
+    def __init__(self, type_name: str, test_id: str, topic: str):
         try:
             fields = SIGNED_FIELDS[type_name]
         except KeyError:
             raise ValueError(f'{type_name} is not a tagged message type') from None
-        head = _text(type_name) + _text(test_id)
+        _check_topic(topic)
+        head = _text(type_name) + _text(test_id) + _text(topic)
         fmt, self._constants, self._fields = ['>'], [], []
         for name, kind in fields:
             if kind not in _KINDS:
@@ -174,29 +186,32 @@ class Signer:
     def __init__(self, credentials: Credentials):
         self.test_id = credentials.test_id
         self._secret = credentials.secret
-        self._layouts = {}  # type name -> _Layout under this test's id
+        self._layouts = {}  # (type name, topic) -> _Layout under this test's id
 
-    def canonical(self, type_name: str, msg) -> bytes:
-        """`canonical_bytes(type_name, self.test_id, msg)`, packed in one call (`_Layout`)."""
-        layout = self._layouts.get(type_name)
+    def canonical(self, type_name: str, topic: str, msg) -> bytes:
+        """`canonical_bytes(type_name, self.test_id, topic, msg)`, packed in one call
+        (`_Layout`)."""
+        layout = self._layouts.get((type_name, topic))
         if layout is None:
-            layout = self._layouts[type_name] = _Layout(type_name, self.test_id)
+            layout = self._layouts[(type_name, topic)] = _Layout(type_name, self.test_id, topic)
         return layout.pack(msg)
 
-    def tag(self, type_name: str, msg) -> bytes:
-        """HMAC-SHA256 of `msg`'s canonical bytes under this test's id (32 bytes)."""
+    def tag(self, type_name: str, topic: str, msg) -> bytes:
+        """HMAC-SHA256 of `msg`'s canonical bytes on `topic` under this test's id (32 bytes)."""
         # (hmac.digest: the one-shot form, the same tag as hmac.new(...).digest(), in C)
-        return hmac.digest(self._secret, self.canonical(type_name, msg), 'sha256')
+        return hmac.digest(self._secret, self.canonical(type_name, topic, msg), 'sha256')
 
-    def sign(self, type_name: str, msg):
-        """Set `msg.test_id` and `msg.tag`; returns msg."""
+    def sign(self, type_name: str, topic: str, msg):
+        """Set `msg.test_id` and `msg.tag` for publication on `topic` (fully qualified);
+        returns msg."""
         msg.test_id = self.test_id
         # The field's own type (rclpy's and rosbags' uint8[32]): no per-element conversion.
-        msg.tag = np.frombuffer(self.tag(type_name, msg), dtype=np.uint8).copy()
+        msg.tag = np.frombuffer(self.tag(type_name, topic, msg), dtype=np.uint8).copy()
         return msg
 
-    def check(self, type_name: str, msg) -> str:
-        """'' when `msg` carries this test's id and a valid tag, else why not (one line)."""
+    def check(self, type_name: str, topic: str, msg) -> str:
+        """'' when `msg`, received on `topic` (fully qualified), carries this test's id and a
+        valid tag for that topic, else why not (one line)."""
         test_id = getattr(msg, 'test_id', '')
         if not test_id:
             return 'no test id (unauthenticated)'
@@ -206,7 +221,7 @@ class Signer:
             got = tag_bytes(getattr(msg, 'tag', b''))
         except (TypeError, ValueError):
             return 'unreadable tag'
-        if not hmac.compare_digest(got, self.tag(type_name, msg)):
+        if not hmac.compare_digest(got, self.tag(type_name, topic, msg)):
             return 'bad tag'
         return ''
 

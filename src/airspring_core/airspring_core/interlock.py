@@ -21,9 +21,9 @@ Limits and their units are those of the integrator's parameters (`max_stroke` [m
 
 import math
 from dataclasses import dataclass
-from typing import Mapping, Optional
+from typing import Callable, Mapping, Optional, Tuple
 
-from airspring_core import auth
+from airspring_core import auth, topology
 from airspring_core.auth import Signer
 
 # (parameter, unit) of every limit, as in the test's parameter table.
@@ -66,6 +66,11 @@ COMMANDS = {
 ANSWERS = {
     'airspring_msgs/msg/DisplacementCommand': 'airspring_msgs/msg/ReactionMeasurement',
     'airspring_msgs/msg/PressureSetpoint': 'airspring_msgs/msg/PressureMeasurement',
+}
+# The topics (relative to the node's namespace) of each command type and of its answer.
+TOPICS = {
+    'airspring_msgs/msg/DisplacementCommand': (topology.DISPLACEMENT_COMMAND, topology.REACTION),
+    'airspring_msgs/msg/PressureSetpoint': (topology.PRESSURE_SETPOINT, topology.PRESSURE),
 }
 
 
@@ -140,12 +145,17 @@ class Interlock:
     :param type_name: 'airspring_msgs/msg/DisplacementCommand' or '.../PressureSetpoint'
     :param limits: the test's limits
     :param signer: the test's signer; None = no authentication (a warning for the node to log)
+    :param topics: with a signer, the fully qualified topics of the node's commands and of its
+        answers ('/fl/displacement_command', '/fl/reaction'): the tags are bound to them
     """
 
     def __init__(self, node: str, type_name: str, limits: Limits,
-                 signer: Optional[Signer] = None):
+                 signer: Optional[Signer] = None, topics: Optional[Tuple[str, str]] = None):
         if type_name not in COMMANDS:
             raise ValueError(f'{type_name} is not a command type')
+        if signer is not None and topics is None:
+            raise ValueError(f'{node}: an authenticating interlock needs its topics')
+        self.topics = topics
         self.node = node
         self.type_name = type_name
         self.field, self.checked = COMMANDS[type_name]
@@ -174,7 +184,7 @@ class Interlock:
         unit = 'm' if self.field == 'stroke' else 'Pa gauge'
         what = f'{self.node}: {self.type_name.rsplit("/", 1)[-1]} for step {step}'
         if self.signer is not None:
-            why = self.signer.check(self.type_name, msg)
+            why = self.signer.check(self.type_name, self.topics[0], msg)
             if why:
                 return self._refuse(step, AUTHENTICATION, math.nan, math.nan, ACTION_REPORT,
                                     f'{what} refused: {why}')
@@ -232,13 +242,13 @@ class Interlock:
         (auth.Signer.sign; the integrator refuses an answer without them); as it is without
         authentication. Returns msg."""
         if self.signer is not None:
-            self.signer.sign(ANSWERS[self.type_name], msg)
+            self.signer.sign(ANSWERS[self.type_name], self.topics[1], msg)
         return msg
 
-    def check_answer(self, type_name: str, msg) -> Optional[Refusal]:
-        """`answer_refusal` of an answer this node takes (the hardware rig waits for the
-        pressure controller's), counted with its refused commands."""
-        refusal = answer_refusal(self.node, self.signer, type_name, msg, self.rejected)
+    def check_answer(self, type_name: str, topic: str, msg) -> Optional[Refusal]:
+        """`answer_refusal` of an answer this node takes on `topic` (the hardware rig waits
+        for the pressure controller's), counted with its refused commands."""
+        refusal = answer_refusal(self.node, self.signer, type_name, topic, msg, self.rejected)
         if refusal is not None:
             self.rejected += 1
         return refusal
@@ -262,15 +272,16 @@ class Interlock:
                                        self.rejected))
 
 
-def answer_refusal(node: str, signer: Optional[Signer], type_name: str, msg,
+def answer_refusal(node: str, signer: Optional[Signer], type_name: str, topic: str, msg,
                    rejected: int) -> Optional[Refusal]:
-    """None when answer `msg` (a ReactionMeasurement or PressureMeasurement: ANSWERS) carries
-    this test's id and a valid tag, or when there is no authentication (`signer` None); else
+    """None when answer `msg` (a ReactionMeasurement or PressureMeasurement: ANSWERS), received
+    on `topic` (fully qualified), carries this test's id and a valid tag for that topic, or
+    when there is no authentication (`signer` None); else
     the refusal (ACTION_REPORT: the answer is dropped and the test waits for the rig side's
     own), the `rejected + 1`-th of `node`."""
     if signer is None:
         return None
-    why = signer.check(type_name, msg)
+    why = signer.check(type_name, topic, msg)
     if not why:
         return None
     step = int(msg.step)
@@ -279,10 +290,17 @@ def answer_refusal(node: str, signer: Optional[Signer], type_name: str, msg,
                    rejected + 1)
 
 
-def for_node(node: str, type_name: str, params: Mapping) -> Interlock:
+def for_node(node: str, type_name: str, params: Mapping,
+             resolve: Callable[[str], str]) -> Interlock:
     """The interlock of a node from its parameters: the limits and, when `auth_file` is set,
-    the test's signer (ValueError naming the parameter when the file or a limit is bad)."""
-    return Interlock(node, type_name, Limits.from_params(params), auth.signer_from(params))
+    the test's signer (ValueError naming the parameter when the file or a limit is bad).
+
+    :param resolve: the node's topic resolution (rclpy's `Node.resolve_topic_name`): its
+        command and answer topics (TOPICS) fully qualified, in its namespace
+    """
+    topics = tuple(resolve(t) for t in TOPICS[type_name])
+    return Interlock(node, type_name, Limits.from_params(params), auth.signer_from(params),
+                     topics)
 
 
 # What a node logs at start when it has no auth_file.

@@ -14,6 +14,7 @@ from airspring_core import auth
 
 CMD = 'airspring_msgs/msg/DisplacementCommand'
 SP = 'airspring_msgs/msg/PressureSetpoint'
+TOPIC = '/displacement_command'
 
 
 def command(step=7, time=0.007, stroke=0.0123):
@@ -26,15 +27,17 @@ def creds():
 
 
 def test_tag_is_hmac_sha256_of_the_documented_encoding(creds):
-    # Independent re-encoding of the canonical bytes: type, test id, then each field by name.
+    # Independent re-encoding of the canonical bytes: type, test id, topic, then each field by
+    # name.
     def text(s):
         b = s.encode()
         return struct.pack('>I', len(b)) + b
-    expected = (text(CMD) + text(creds.test_id) + text('step') + struct.pack('>Q', 7)
+    expected = (text(CMD) + text(creds.test_id) + text(TOPIC) + text('step')
+                + struct.pack('>Q', 7)
                 + text('time') + struct.pack('>d', 0.007) + text('stroke')
                 + struct.pack('>d', 0.0123))
     want = hmac.new(bytes(range(32)), expected, hashlib.sha256).digest()
-    assert auth.Signer(creds).tag(CMD, command()) == want
+    assert auth.Signer(creds).tag(CMD, TOPIC, command()) == want
     assert len(want) == auth.TAG_SIZE
 
 
@@ -47,36 +50,43 @@ def test_the_one_call_packing_is_the_documented_encoding_at_the_edges(creds):
         for value in edges:
             msg = SimpleNamespace(step=step, time=value, stroke=-value, pressure_gauge=value)
             for kind in (CMD, SP):
-                assert signer.canonical(kind, msg) == auth.canonical_bytes(
-                    kind, creds.test_id, msg), (kind, step, value)
+                for topic in (TOPIC, '/fl/pressure_setpoint'):
+                    assert signer.canonical(kind, topic, msg) == auth.canonical_bytes(
+                        kind, creds.test_id, topic, msg), (kind, step, value)
     # The id is part of the packing: another test's signer packs other bytes.
     other = auth.Signer(auth.Credentials('fedcba9876543210', creds.secret))
-    assert other.canonical(CMD, command()) != signer.canonical(CMD, command())
+    assert other.canonical(CMD, TOPIC, command()) != signer.canonical(CMD, TOPIC, command())
     with pytest.raises(ValueError, match='not a tagged message type'):
-        signer.canonical('std_msgs/msg/String', command())
+        signer.canonical('std_msgs/msg/String', TOPIC, command())
     with pytest.raises(struct.error):  # a step out of uint64, as canonical_bytes refuses it
-        signer.tag(CMD, command(step=-1))
+        signer.tag(CMD, TOPIC, command(step=-1))
+    with pytest.raises(ValueError, match='fully qualified topic'):  # as a node resolves it
+        signer.tag(CMD, 'displacement_command', command())
 
 
 def test_a_signed_message_verifies_and_any_change_breaks_it(creds):
     signer = auth.Signer(creds)
-    msg = signer.sign(CMD, command())
+    msg = signer.sign(CMD, TOPIC, command())
     assert msg.test_id == creds.test_id and len(msg.tag) == 32
-    assert signer.check(CMD, msg) == ''
+    assert signer.check(CMD, TOPIC, msg) == ''
     for field, value in (('step', 8), ('time', 0.008), ('stroke', 0.09),
                          ('stroke', math.nextafter(0.0123, 1.0))):
         forged = SimpleNamespace(**{**vars(msg), field: value})
-        assert signer.check(CMD, forged) == 'bad tag', field
-    # The same fields under another type name or another test's id do not verify.
-    assert signer.check(SP, SimpleNamespace(step=7, pressure_gauge=0.0123, test_id=msg.test_id,
+        assert signer.check(CMD, TOPIC, forged) == 'bad tag', field
+    # The same fields under another type name, on another topic (another corner's) or under
+    # another test's id do not verify.
+    assert signer.check(CMD, '/fl/displacement_command', msg) == 'bad tag'
+    assert signer.check(SP, TOPIC, SimpleNamespace(step=7, pressure_gauge=0.0123,
+                                                   test_id=msg.test_id,
                                             tag=msg.tag)) == 'bad tag'
     other = auth.Signer(auth.Credentials('fedcba9876543210', bytes(range(32))))
-    assert 'not this test' in other.check(CMD, msg)
-    assert 'unauthenticated' in signer.check(CMD, command())
-    assert signer.check(CMD, SimpleNamespace(**{**vars(msg), 'tag': [0] * 32})) == 'bad tag'
+    assert 'not this test' in other.check(CMD, TOPIC, msg)
+    assert 'unauthenticated' in signer.check(CMD, TOPIC, command())
+    assert signer.check(CMD, TOPIC, SimpleNamespace(**{**vars(msg), 'tag': [0] * 32})) == \
+        'bad tag'
     # Another secret under the same id: a forged tag.
     forger = auth.Signer(auth.Credentials(creds.test_id, bytes(32)))
-    assert signer.check(CMD, forger.sign(CMD, command())) == 'bad tag'
+    assert signer.check(CMD, TOPIC, forger.sign(CMD, TOPIC, command())) == 'bad tag'
 
 
 def test_secret_file_round_trip_mode_0600(tmp_path, creds):

@@ -9,6 +9,8 @@ from airspring_core import auth, interlock as il
 
 CMD = 'airspring_msgs/msg/DisplacementCommand'
 SP = 'airspring_msgs/msg/PressureSetpoint'
+RIG_TOPICS = ('/displacement_command', '/reaction')
+PC_TOPICS = ('/pressure_setpoint', '/pressure')
 PARAMS = {'max_stroke': 0.1, 'max_stroke_increment': 0.01, 'max_force': 50000.0,
           'max_pressure': 1.0e6, 'max_stroke_policy': 'abort',
           'max_stroke_increment_policy': 'hold', 'max_force_policy': 'abort',
@@ -17,7 +19,7 @@ PARAMS = {'max_stroke': 0.1, 'max_stroke_increment': 0.01, 'max_force': 50000.0,
 
 def cmd(step, stroke, signer=None):
     msg = SimpleNamespace(step=step, time=step * 1e-3, stroke=stroke, test_id='', tag=[0] * 32)
-    return signer.sign(CMD, msg) if signer else msg
+    return signer.sign(CMD, RIG_TOPICS[0], msg) if signer else msg
 
 
 @pytest.fixture
@@ -107,7 +109,8 @@ def test_force_check(rig):
 def test_authentication():
     creds = auth.new_credentials()
     signer = auth.Signer(creds)
-    rig = il.Interlock('rig', CMD, il.Limits.from_params(PARAMS), signer=auth.Signer(creds))
+    rig = il.Interlock('rig', CMD, il.Limits.from_params(PARAMS), signer=auth.Signer(creds),
+                       topics=RIG_TOPICS)
     assert rig.check(cmd(0, 0.0, signer)).kind == il.APPLY
     # Unsigned, forged (signed by another secret), and tampered commands for the awaited step.
     forger = auth.Signer(auth.Credentials(creds.test_id, bytes(32)))
@@ -155,28 +158,56 @@ def test_a_measured_reference_checks_the_first_commands_increment(rig):
 def test_an_answer_without_the_tests_tag_is_refused_and_a_signed_one_taken():
     creds = auth.new_credentials()
     signer = auth.Signer(creds)
-    rig = il.Interlock('rig', CMD, il.Limits.from_params(PARAMS), signer)
+    rig = il.Interlock('rig', CMD, il.Limits.from_params(PARAMS), signer, RIG_TOPICS)
     reaction = rig.sign_answer(SimpleNamespace(step=4, stroke=0.01, force=2.0e4, test_id='',
                                                tag=b''))
     assert reaction.test_id == creds.test_id
-    assert il.answer_refusal('integrator', signer, il.ANSWERS[CMD], reaction, 0) is None
+    assert il.answer_refusal('integrator', signer, il.ANSWERS[CMD], '/reaction', reaction,
+                             0) is None
     forged = SimpleNamespace(step=4, stroke=0.01, force=4.0e4, test_id=creds.test_id,
                              tag=reaction.tag)                # the tag of another force
-    r = il.answer_refusal('integrator', signer, il.ANSWERS[CMD], forged, 2)
+    r = il.answer_refusal('integrator', signer, il.ANSWERS[CMD], '/reaction', forged, 2)
     assert (r.node, r.step, r.limit, r.action, r.rejected_messages) == (
         'integrator', 4, il.AUTHENTICATION, il.ACTION_REPORT, 3)
     assert r.reason == 'integrator: ReactionMeasurement for step 4 refused: bad tag'
     other = auth.Signer(auth.new_credentials())               # another test's node
     assert 'is not this test' in il.answer_refusal(
-        'integrator', signer, il.ANSWERS[CMD], other.sign(il.ANSWERS[CMD], SimpleNamespace(
-            step=4, stroke=0.01, force=2.0e4)), 0).reason
-    assert il.answer_refusal('integrator', None, il.ANSWERS[CMD], forged, 0) is None
+        'integrator', signer, il.ANSWERS[CMD], '/reaction', other.sign(
+            il.ANSWERS[CMD], '/reaction', SimpleNamespace(step=4, stroke=0.01, force=2.0e4)),
+        0).reason
+    # Another corner's answer, validly tagged for its own topic, fails on this one's.
+    assert il.answer_refusal('integrator', signer, il.ANSWERS[CMD], '/fl/reaction', reaction,
+                             0).reason.endswith('refused: bad tag')
+    assert il.answer_refusal('integrator', None, il.ANSWERS[CMD], '/reaction', forged,
+                             0) is None
     # A node's refused answers count with its refused commands.
-    pc = il.Interlock('rig', SP, il.Limits.from_params(PARAMS), signer)
+    pc = il.Interlock('rig', SP, il.Limits.from_params(PARAMS), signer, PC_TOPICS)
     assert pc.check(SimpleNamespace(step=0, pressure_gauge=1.0e5, test_id='', tag=b'')).kind \
         == il.REFUSE
-    assert pc.check_answer(il.ANSWERS[SP], SimpleNamespace(
+    assert pc.check_answer(il.ANSWERS[SP], '/pressure', SimpleNamespace(
         step=9, pressure_gauge=1.0e5, settled=True, test_id='', tag=b'')).rejected_messages == 2
     assert pc.rejected == 2
     unsigned = il.Interlock('rig', CMD, il.Limits.from_params(PARAMS))
     assert unsigned.sign_answer(SimpleNamespace(step=0, test_id='')).test_id == ''
+
+
+def test_a_corners_interlock_takes_its_own_commands_only():
+    """The tags are bound to the topic: in a vehicle test every corner shares the test's secret,
+    and a command tagged for the front-left rig is refused by the front-right one."""
+    signer = auth.Signer(auth.new_credentials())
+    resolve = {'fl': lambda t: f'/fl/{t}', 'fr': lambda t: f'/fr/{t}'}
+    rigs = {c: il.for_node('rig', CMD, {**PARAMS, 'auth_file': ''}, r) for c, r in resolve.items()}
+    assert rigs['fl'].topics == ('/fl/displacement_command', '/fl/reaction')
+    for c in rigs:
+        rigs[c].signer = signer
+    fl = signer.sign(CMD, '/fl/displacement_command',
+                     SimpleNamespace(step=0, time=0.0, stroke=0.002))
+    assert rigs['fl'].check(fl).kind == il.APPLY
+    v = rigs['fr'].check(fl)
+    assert v.kind == il.REFUSE and v.refusal.limit == il.AUTHENTICATION and rigs['fr'].last is None
+    assert v.refusal.reason == 'rig: DisplacementCommand for step 0 refused: bad tag'
+    answer = rigs['fl'].sign_answer(SimpleNamespace(step=0, stroke=0.002, force=1.0e3))
+    assert signer.check(il.ANSWERS[CMD], '/fl/reaction', answer) == ''
+    assert signer.check(il.ANSWERS[CMD], '/fr/reaction', answer) == 'bad tag'
+    with pytest.raises(ValueError, match='needs its topics'):
+        il.Interlock('rig', CMD, il.Limits.from_params(PARAMS), signer)

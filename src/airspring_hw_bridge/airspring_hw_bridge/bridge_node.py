@@ -51,7 +51,8 @@ class BridgeNode(LifecycleNode):
     def __init__(self, name: str):
         super().__init__(name)
         self.cfg = declare(self, (*HW_PARAMETERS, *SAFETY_PARAMETERS))
-        self.interlock = interlock.for_node(name, self.command_type, self.cfg)
+        self.interlock = interlock.for_node(name, self.command_type, self.cfg,
+                                            self.resolve_topic_name)
         if self.interlock.signer is None:
             self.get_logger().warn(interlock.UNAUTHENTICATED)
         self.finished = False

@@ -41,6 +41,7 @@ class HwRigNode(BridgeNode):
         return self.create_publisher(ReactionMeasurement, topology.REACTION, qos(topology.STEP_QOS))
 
     def make_inputs(self) -> list:
+        self._pressure_topic = self.resolve_topic_name(topology.PRESSURE)
         return [
             self.create_subscription(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
                                      lambda m: self.take(m.step, m.stroke, 'stroke command', m),
@@ -51,7 +52,8 @@ class HwRigNode(BridgeNode):
 
     def _on_pressure(self, msg: PressureMeasurement) -> None:
         # (only the test's pressure controller's: a stranger's would release hw.wait_for_pressure)
-        refusal = self.interlock.check_answer('airspring_msgs/msg/PressureMeasurement', msg)
+        refusal = self.interlock.check_answer('airspring_msgs/msg/PressureMeasurement',
+                                              self._pressure_topic, msg)
         if refusal is not None:
             publish_refusal(self, self._limit_pub, refusal)
             return

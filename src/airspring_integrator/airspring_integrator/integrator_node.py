@@ -113,6 +113,9 @@ class IntegratorNode(Node):
         self._sp_pubs = [self.create_publisher(PressureSetpoint,
                                                topic(s, topology.PRESSURE_SETPOINT), step_qos)
                          for s in self._specimens]
+        # (fully qualified: each specimen's tags are bound to its topics, auth.canonical_bytes)
+        self._command_topics = [(sp.topic_name, cmd.topic_name)
+                                for sp, cmd in zip(self._sp_pubs, self._cmd_pubs)]
         self._status_pub = self.create_publisher(TestStatus, topology.STATUS,
                                                  qos(topology.STATUS_QOS))
         self._status_msg = TestStatus()
@@ -170,7 +173,7 @@ class IntegratorNode(Node):
         topic = self._answer_topics[j][0]
 
         def on_reaction(msg: ReactionMeasurement, recorded: bool = False) -> None:
-            if not recorded and self._refused(REACTION_TYPE, msg):
+            if not recorded and self._refused(REACTION_TYPE, topic, msg):
                 return
             if not recorded and self._receipts.gates(topic):
                 self._offer(topic, msg, lambda: on_reaction(msg, True))
@@ -182,7 +185,7 @@ class IntegratorNode(Node):
         topic = self._answer_topics[j][1]
 
         def on_pressure(msg: PressureMeasurement, recorded: bool = False) -> None:
-            if not recorded and self._refused(PRESSURE_TYPE, msg):
+            if not recorded and self._refused(PRESSURE_TYPE, topic, msg):
                 return
             if not recorded and self._receipts.gates(topic):
                 self._offer(topic, msg, lambda: on_pressure(msg, True))
@@ -190,13 +193,13 @@ class IntegratorNode(Node):
             self._after(self.loop.on_pressure(msg.step, msg.pressure_gauge, msg.settled, j))
         return on_pressure
 
-    def _refused(self, type_name: str, msg) -> bool:
+    def _refused(self, type_name: str, topic: str, msg) -> bool:
         """True for an answer without this test's id and a valid tag (a stranger's, or a rig
         side without the test's secret): never given to the loop, counted in the status's
         rejected_messages and reported as a LimitEvent (ACTION_REPORT); the test goes on and
         waits for the rig side's own answer."""
         name = self.get_name()
-        refusal = interlock.answer_refusal(name, self._signer, type_name, msg,
+        refusal = interlock.answer_refusal(name, self._signer, type_name, topic, msg,
                                            self._rejected.get(name, 0))
         if refusal is None:
             return False
@@ -309,8 +312,9 @@ class IntegratorNode(Node):
             out = DisplacementCommand(step=cmd.step, time=cmd.time, stroke=cmd.strokes[j])
             out.header.stamp = stamp
             if self._signer is not None:
-                self._signer.sign('airspring_msgs/msg/PressureSetpoint', sp)
-                self._signer.sign('airspring_msgs/msg/DisplacementCommand', out)
+                sp_topic, cmd_topic = self._command_topics[j]
+                self._signer.sign('airspring_msgs/msg/PressureSetpoint', sp_topic, sp)
+                self._signer.sign('airspring_msgs/msg/DisplacementCommand', cmd_topic, out)
             self._sp_pubs[j].publish(sp)
             self._cmd_pubs[j].publish(out)
         self._sent_at = time.monotonic()

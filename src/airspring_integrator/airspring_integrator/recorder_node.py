@@ -199,7 +199,7 @@ class Recorder(Node):
                 return False
             where = topic
             if signed and msg is None and self._signer.check(
-                    type_name, deserialize_message(data, cls)):
+                    type_name, topic, deserialize_message(data, cls)):
                 where = topic + REJECTED_SUFFIX
                 self.rejected += 1
             try:

@@ -20,7 +20,7 @@ float64 stroke
 # Id of the test this command belongs to (airspring run creates one per test; not secret).
 string test_id
 
-# HMAC-SHA256 tag over the type name, test_id and the fields above (airspring_core.auth), keyed
-# with the test's secret: rigs, bridges and pressure controllers refuse a command without a
-# valid one. All zero when the test runs without authentication.
+# HMAC-SHA256 tag over the type name, test_id, the fully qualified topic and the fields above
+# (airspring_core.auth), keyed with the test's secret: rigs, bridges and pressure controllers
+# refuse a command without a valid one. All zero when the test runs without authentication.
 uint8[32] tag

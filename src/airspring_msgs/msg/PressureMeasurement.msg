@@ -16,7 +16,7 @@ bool settled
 # Id of the test this measurement belongs to (the test_id of the command it answers; not secret).
 string test_id
 
-# HMAC-SHA256 tag over the type name, test_id and the fields above but the header
-# (airspring_core.auth), keyed with the test's secret: the integrator refuses a measurement
-# without a valid one. All zero when the test runs without authentication.
+# HMAC-SHA256 tag over the type name, test_id, the fully qualified topic and the fields above
+# but the header (airspring_core.auth), keyed with the test's secret: the integrator refuses a
+# measurement without a valid one. All zero when the test runs without authentication.
 uint8[32] tag

@@ -40,7 +40,8 @@ class PressureControllerNode(SimLifecycleNode):
         check_gas(self.cfg)
         # Built once, as the hardware bridge's: a trip stays latched across cleanup/configure.
         self._interlock = interlock.for_node(
-            self.get_name(), 'airspring_msgs/msg/PressureSetpoint', self.cfg)
+            self.get_name(), 'airspring_msgs/msg/PressureSetpoint', self.cfg,
+            self.resolve_topic_name)
         if self._interlock.signer is None:
             self.get_logger().warn(interlock.UNAUTHENTICATED)
         self._gate = None  # made by the first configure, with the regulator: see configure

@@ -85,7 +85,10 @@ class ReplayRigNode(Node):
         self._pressure.publish(out)
 
     def _signed(self, type_name: str, msg):
-        return msg if self._signer is None else self._signer.sign(type_name, msg)
+        publisher = self._reaction if type_name.endswith('/ReactionMeasurement') else \
+            self._pressure
+        return msg if self._signer is None else self._signer.sign(type_name,
+                                                                  publisher.topic_name, msg)
 
 
 def main(args=None):

@@ -33,7 +33,8 @@ class RigNode(SimLifecycleNode):
         self.ignored = 0
         # Built once, as the hardware bridge's: a trip stays latched across cleanup/configure.
         self._interlock = interlock.for_node(
-            self.get_name(), 'airspring_msgs/msg/DisplacementCommand', self.cfg)
+            self.get_name(), 'airspring_msgs/msg/DisplacementCommand', self.cfg,
+            self.resolve_topic_name)
         if self._interlock.signer is None:
             self.get_logger().warn(interlock.UNAUTHENTICATED)
         self._gate = None  # made by the first configure, with the actuator: see configure
