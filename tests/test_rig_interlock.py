@@ -247,15 +247,23 @@ def test_hw_bridge_checks_its_first_commands_increment_from_the_actuators_stroke
 def test_hw_rig_refuses_a_pressure_measurement_that_is_not_the_tests(tmp_path, secret):
     """The hardware rig waits for each step's pressure (hw.wait_for_pressure) on the pressure
     controller's PressureMeasurement: one without the test's tag is refused and reported, so a
-    stranger's cannot release that wait; the controller's own, signed, is taken."""
+    stranger's cannot release that wait (its step 500 would release every step up to 500); the
+    controller's own, signed, is taken: the rig's answer of step 0 comes after the pressure of
+    step 0, whose set-point is sent 1 s after the command."""
     signer, path = secret
     with DeviceSim(tmp_path) as dev:
         procs = start_bridges(tmp_path, path, dev)
         try:
             with ros_node('stranger') as (node, ex):
-                events = []
+                events, heard = [], []
                 node.create_subscription(LimitEvent, topology.LIMIT_EVENT, events.append,
                                          qos(topology.LATCHED_QOS))
+                node.create_subscription(ReactionMeasurement, topology.REACTION,
+                                         lambda m: heard.append(('reaction', m.step)),
+                                         qos(topology.STEP_QOS))
+                node.create_subscription(PressureMeasurement, topology.PRESSURE,
+                                         lambda m: heard.append(('pressure', m.step))
+                                         if m.test_id else None, qos(topology.STEP_QOS))
                 pub = node.create_publisher(PressureMeasurement, topology.PRESSURE,
                                             qos(topology.STEP_QOS))
                 forged = [PressureMeasurement(step=500, pressure_gauge=2.0e5, settled=True),
@@ -266,8 +274,14 @@ def test_hw_rig_refuses_a_pressure_measurement_that_is_not_the_tests(tmp_path, s
                         pub.publish(msg)
                     if spin_until(ex, lambda: len({e.step for e in events}) >= 2, 2.0):
                         break
+                cmd, sp = command_publishers(node, ex)
+                cmd.publish(command(signer, 0, 0.0))
+                spin_until(ex, lambda: False, 1.0)  # the rig has the command, not the pressure
+                sp.publish(setpoint(signer, 0, 2.0e5))
+                assert spin_until(ex, lambda: ('reaction', 0) in heard, 30.0), heard
         finally:
             stop_nodes(procs)
+    assert ('pressure', 0) in heard[:heard.index(('reaction', 0))], heard  # (not released)
     got = {e.step: e for e in events}
     assert sorted(got) == [500, 501]
     assert {(e.node, e.limit, e.action) for e in events} == {
@@ -275,6 +289,86 @@ def test_hw_rig_refuses_a_pressure_measurement_that_is_not_the_tests(tmp_path, s
     assert got[500].reason == ('rig: PressureMeasurement for step 500 refused: no test id '
                                '(unauthenticated)')
     assert got[501].reason == 'rig: PressureMeasurement for step 501 refused: bad tag'
+
+
+def test_the_replay_rig_answers_only_the_tests_commands(tmp_path, secret):
+    """The replay backend's rig moves nothing, but its answers carry the test's tag: it answers
+    a command or set-point only with the test's own tag. A stranger's command for step 0 at
+    30 mm, sent first, gets no answer; the test's own at 10 mm, right after, gets the table's
+    force there (before, the stranger's got a validly tagged answer at 30 mm)."""
+    signer, path = secret
+    table = tmp_path / 'table.csv'
+    table.write_text('stroke_m,force_N,pressure_gauge_Pa\n0.0,1000.0,2.0e5\n'
+                     '0.02,3000.0,2.4e5\n0.04,7000.0,2.8e5\n')
+    procs = start_nodes(tmp_path, path, (('airspring_rig_sim', 'replay_rig'),),
+                        extra=('-p', f'replay_table:={table}'))
+    try:
+        with ros_node('stranger') as (node, ex):
+            reactions, pressures = [], []
+            node.create_subscription(ReactionMeasurement, topology.REACTION, reactions.append,
+                                     qos(topology.STEP_QOS))
+            node.create_subscription(PressureMeasurement, topology.PRESSURE, pressures.append,
+                                     qos(topology.STEP_QOS))
+            cmd, sp = command_publishers(node, ex)
+            for _ in range(30):  # until the rig's writers have matched this probe
+                cmd.publish(DisplacementCommand(step=0, stroke=0.03))
+                sp.publish(PressureSetpoint(step=0, pressure_gauge=9.0e5))
+                cmd.publish(command(signer, 0, 0.01))
+                sp.publish(setpoint(signer, 0, 2.2e5))
+                if spin_until(ex, lambda: reactions and pressures, 2.0):
+                    break
+            spin_until(ex, lambda: False, 0.5)
+    finally:
+        stop_nodes(procs)
+    assert reactions and {(m.step, m.stroke, m.force) for m in reactions} == {(0, 0.01, 2000.0)}
+    assert {(m.step, m.pressure_gauge) for m in pressures} == {(0, 2.2e5)}
+    assert all(signer.check(REACTION, '/reaction', m) == '' for m in reactions)
+    assert all(signer.check(PRESSURE, '/pressure', m) == '' for m in pressures)
+
+
+def test_the_recorders_receipts_never_name_a_strangers_answer(tmp_path, secret):
+    """While the test holds, the recorder publishes the step and stamp of the last answer it
+    recorded on each answer topic, and the integrator takes an answer only once they name it.
+    A stranger's answer, recorded apart as rejected, is not the topic's last answer: its step
+    (and a copied stamp) never reach the receipts, which name the rig's signed answer sent
+    after it (before, they named the stranger's step 9)."""
+    from std_msgs.msg import String
+
+    from airspring_core import receipts
+    from airspring_msgs.msg import TestStatus
+
+    signer, path = secret
+    procs = start_nodes(tmp_path, path, (('airspring_integrator', 'recorder'),),
+                        extra=('-p', f'bag:={tmp_path / "bag"}'))
+    try:
+        with ros_node('stranger') as (node, ex):
+            got = []
+            node.create_subscription(String, topology.RECORDER_RECEIPTS,
+                                     lambda m: got.append(receipts.decode(m.data)),
+                                     qos(topology.PARAMETERS_QOS))
+            status = node.create_publisher(TestStatus, topology.STATUS, qos(topology.STATUS_QOS))
+            answer = node.create_publisher(ReactionMeasurement, topology.REACTION,
+                                           qos(topology.STEP_QOS))
+            assert spin_until(ex, lambda: status.get_subscription_count() >= 1
+                              and answer.get_subscription_count() >= 1, 60.0)
+            held = TestStatus(state=TestStatus.STATE_HOLDING, step=2)
+            for _ in range(30):  # until the recorder's receipts writer has matched this probe
+                status.publish(held)
+                if spin_until(ex, lambda: got, 2.0):
+                    break
+            forged = ReactionMeasurement(step=9, stroke=0.01, force=4.0e4)
+            forged.header.stamp.sec = 7
+            own = signer.sign(REACTION, '/reaction',
+                              ReactionMeasurement(step=3, stroke=0.01, force=2.0e4))
+            own.header.stamp.sec = 8
+            answer.publish(forged)
+            answer.publish(own)
+            assert spin_until(ex, lambda: any('/reaction' in r for r in got), 30.0), got
+            spin_until(ex, lambda: False, 0.5)
+    finally:
+        stop_nodes(procs)
+    named = [r['/reaction'] for r in got if '/reaction' in r]
+    assert named and set(named) == {(3, 8 * 10**9)}, got
 
 
 def test_the_integrator_holds_when_the_rig_refuses(tmp_path, secret):

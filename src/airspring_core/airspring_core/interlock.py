@@ -169,6 +169,9 @@ class Interlock:
         # actuator to the test's start, checked against max_stroke only, as before.
         self.reference: Optional[float] = None
         self.rejected = 0   # messages refused: unauthenticated, foreign, or faulty
+        # A set-point below 0 Pa gauge is refused unless this is set (a sealed bellows: no
+        # regulator acts on the set-point).
+        self.below_ambient = False
         self.tripped: Optional[Refusal] = None  # the abort that latched this node
 
     @property
@@ -207,7 +210,7 @@ class Interlock:
                                 f'{self.tripped.step} ({self.tripped.limit}); restart the node')
         for limit in self.checked:
             since = ''
-            if limit == 'max_pressure' and value < 0.0:
+            if limit == 'max_pressure' and value < 0.0 and not self.below_ambient:
                 # (|p| is bounded above; a set-point below ambient is refused as well: a
                 # regulator cannot draw the bellows to a vacuum)
                 refusal = self._refuse(step, limit, value, 0.0, self.limits.action(limit),

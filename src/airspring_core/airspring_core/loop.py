@@ -349,9 +349,18 @@ class PseudoDynamicLoop:
             return self._propose()
         return self._first_command()
 
-    def _first_command(self) -> Command:
+    def _first_command(self) -> Optional[Command]:
         u0 = self._numbers.u0
-        return self._issue(Command(0, 0.0, u0, self._pressures(u0)))
+        p = self._pressures(u0)
+        for j in range(self.k):
+            # (no step to hold at before step 0: a set-point out of range aborts the test)
+            trip = self._named(j, self._check('max_pressure', abs(p[j]), 0)
+                               or self._below_ambient(p[j], 0))
+            if trip is not None:
+                trip.hold = False
+                trip.reason += ' (step 0: the test aborts)'
+                return self._trip(trip)
+        return self._issue(Command(0, 0.0, u0, p))
 
     def pause(self) -> None:
         """Pause at the next step boundary (the awaited step is completed first)."""
@@ -558,8 +567,9 @@ class PseudoDynamicLoop:
 
     def _below_ambient(self, pressure_gauge: float, step: int) -> Optional[LimitTrip]:
         """A set-point below 0 Pa gauge trips `max_pressure` too (its policy): a regulator
-        cannot draw the bellows to a vacuum, and the rig side refuses it (interlock)."""
-        if pressure_gauge >= 0.0:
+        cannot draw the bellows to a vacuum, and the rig side refuses it (interlock). Not with
+        `regulator=off` (a sealed bellows on its own air, whose set-point nothing acts on)."""
+        if pressure_gauge >= 0.0 or self.params.get('regulator') == 'off':
             return None
         return LimitTrip(step, 'max_pressure', pressure_gauge, 0.0,
                          self.params['max_pressure_policy'] == 'hold',

@@ -97,6 +97,10 @@ def test_pressure_controller_refuses_a_set_point_below_ambient():
     assert v.refusal.reason == ('pressure_controller: PressureSetpoint for step 1 refused: '
                                 'pressure_gauge -1 Pa gauge is below 0 Pa gauge: a regulator '
                                 'cannot draw a vacuum')
+    sealed = il.Interlock('pressure_controller', SP, il.Limits.from_params(PARAMS))
+    sealed.below_ambient = True                           # regulator=off: nothing acts on it
+    assert [sealed.check(SimpleNamespace(step=n, pressure_gauge=p, test_id='', tag=b'')).kind
+            for n, p in ((0, 0.0), (1, -1.0))] == [il.APPLY, il.APPLY]
 
 
 def test_force_check(rig):

@@ -612,3 +612,36 @@ def test_a_set_point_below_ambient_trips_the_pressure_limit_before_it_is_sent():
     assert lp.state == loop.ABORTED and lp.last.step == t.step - 1 and lp.last.strokes[0] < 0.0
     assert lp.reason == (f'pressure set-point at step {t.step}: {t.value:.6g} Pa gauge is below '
                          '0 Pa gauge: a regulator cannot draw a vacuum')
+
+
+def test_a_step_0_set_point_out_of_range_aborts_before_anything_is_sent():
+    # Step 0's set-point is the initial pressure: below ambient, or above max_pressure, the
+    # test aborts at start whatever the policy (there is no step to hold at).
+    for extra, value, threshold in ((dict(p_ambient=101325.0, p0_gauge=-1000.0), -1000.0, 0.0),
+                                    (dict(p0_gauge=2.0e6, max_pressure_policy='hold'), 2.0e6,
+                                     1.0e6)):
+        lp = sdof(**extra)
+        assert lp.start() is None and lp.command is None
+        t = lp.trip
+        assert (t.step, t.limit, t.value, t.threshold, t.hold) == (0, 'max_pressure', value,
+                                                                  threshold, False)
+        assert lp.state == loop.ABORTED and lp.reason.endswith('(step 0: the test aborts)')
+
+
+def test_a_sealed_bellows_set_point_may_fall_below_ambient():
+    # With regulator=off nothing acts on the set-point: the extension of the test above runs on
+    # past the step where a regulated test aborts, its set-points below ambient.
+    common = dict(p_ambient=101325.0, p0_gauge=1000.0, force=-2000.0, duration=0.2,
+                  max_stroke=0.05, max_stroke_increment=0.05)
+    regulated = sdof(**common)
+    cmd = regulated.start()
+    while cmd is not None:
+        cmd = answer(regulated, cmd)
+    # (regulator is a rig-side parameter: the integrator's table has it, this core one not)
+    sealed = on_springs(loop.PseudoDynamicLoop({**paper_params(**{**SHORT, **common}),
+                                                'regulator': 'off'}))
+    cmd, sent = sealed.start(), []
+    while cmd is not None and cmd.step <= regulated.trip.step:
+        sent.append(cmd.pressure_gauge)
+        cmd = answer(sealed, cmd)
+    assert sealed.trip is None and len(sent) == regulated.trip.step + 1 and sent[-1] < 0.0

@@ -185,7 +185,8 @@ class Recorder(Node):
         def callback(data: bytes, msg=None) -> bool:
             """`data` the message's CDR bytes; `msg` the message itself when it was published
             in this process (a composed process), so it is not deserialized again. True if it
-            was written now (not a copy recorded before, nor after a failed write)."""
+            was written now to the topic itself (not a copy recorded before, not one set apart
+            under `<topic>_rejected`, nor after a failed write)."""
             if msg is None and echoes:
                 key = echo_key(data)
                 if key in echoes:
@@ -222,7 +223,7 @@ class Recorder(Node):
                 if state in (TestStatus.STATE_DONE, TestStatus.STATE_ABORTED):
                     self.final_recorded = True
                     self._final_pub.publish(Int64(data=status_stamp_ns(data)))
-            return True
+            return where == topic
         return callback
 
     def _receipted(self, topic: str, record, cls):

@@ -310,9 +310,9 @@ def report_figure(record: 'bagmod.BagSeries', series: Series, summary: dict, pat
 
 def _rates(bag) -> dict:
     """Of a bag (its path or BagRecord): steps_per_second (from the recorded command times),
-    ignored_messages (last status), rejected_messages (commands the rig-side nodes refused, by
-    their LimitEvents), rejected_recorded (commands the recorder found unauthenticated, kept
-    under <topic>_rejected) and limit_events."""
+    ignored_messages (last status), rejected_messages (commands the rig-side nodes and answers
+    the integrator refused, by their LimitEvents), rejected_recorded (commands and answers the
+    recorder found unauthenticated, kept under <topic>_rejected) and limit_events."""
     rec = bagmod.as_record(bag)
     commands = rec.topic('displacement_command')
     statuses = rec.topic('status')

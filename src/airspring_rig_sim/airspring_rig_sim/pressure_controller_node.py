@@ -42,6 +42,9 @@ class PressureControllerNode(SimLifecycleNode):
         self._interlock = interlock.for_node(
             self.get_name(), 'airspring_msgs/msg/PressureSetpoint', self.cfg,
             self.resolve_topic_name)
+        # With regulator=off the bellows is sealed on its own air: nothing acts on the
+        # set-point, which may fall below ambient as the gas expands (loop._below_ambient).
+        self._interlock.below_ambient = self.cfg['regulator'] == 'off'
         if self._interlock.signer is None:
             self.get_logger().warn(interlock.UNAUTHENTICATED)
         self._gate = None  # made by the first configure, with the regulator: see configure

@@ -31,9 +31,10 @@ class ReplayRigNode(Node):
             raise ValueError('replay_table must name a CSV file (stroke_m, force_N, '
                              'pressure_gauge_Pa)')
         self._specimen = RecordedSpecimen.from_csv(cfg['replay_table'])
-        # Its answers carry the test's id and tag, as a rig's do (it moves nothing, so it
-        # checks no command's).
+        # Its answers carry the test's id and tag, as a rig's do; it answers only the test's
+        # commands and set-points (a stranger's would get a validly tagged answer otherwise).
         self._signer = auth.signer_from(cfg)
+        self.ignored = 0
         self._strokes = {}
         self._setpoint_step = None
         self._command_gate = StepGate(topology.DISPLACEMENT_COMMAND)
@@ -49,7 +50,19 @@ class ReplayRigNode(Node):
         # What its endpoints have matched, for the integrator's start (topology.MATCHED).
         self._match_report = MatchReport(self, topology.MATCH_REPORT)
 
+    def _authentic(self, type_name: str, topic: str, msg) -> bool:
+        why = '' if self._signer is None else self._signer.check(
+            type_name, self.resolve_topic_name(topic), msg)
+        if why:
+            self.ignored += 1
+            self.get_logger().warn(f'{type_name.rsplit("/", 1)[-1]} for step {msg.step} '
+                                   f'ignored: {why}')
+        return not why
+
     def _on_command(self, msg: DisplacementCommand) -> None:
+        if not self._authentic('airspring_msgs/msg/DisplacementCommand',
+                               topology.DISPLACEMENT_COMMAND, msg):
+            return
         # A repeat is answered again: the table lookup gives the same answer.
         if self._command_gate.admit(msg.step, stroke=msg.stroke) == IGNORED:
             self.get_logger().warn(f'ignored: {self._command_gate.reason} [m]')
@@ -70,6 +83,9 @@ class ReplayRigNode(Node):
     def _on_setpoint(self, msg: PressureSetpoint) -> None:
         # Answered with the recorded pressure at the commanded stroke, once that is known (the
         # set-point and the command of a step travel on different topics, in either order).
+        if not self._authentic('airspring_msgs/msg/PressureSetpoint', topology.PRESSURE_SETPOINT,
+                               msg):
+            return
         if self._setpoint_gate.admit(msg.step, pressure_gauge=msg.pressure_gauge) == IGNORED:
             self.get_logger().warn(f'ignored: {self._setpoint_gate.reason} [Pa]')
             return
