@@ -101,11 +101,12 @@ def test_a_strangers_commands_reach_nothing_in_the_composed_process(tmp_path):
     """The composed rig and pressure controller take their commands from the integrator beside
     them, in-process: they have no DDS subscription to the command topics, so a stranger's
     commands reach neither (no refusal to report), and the integrator takes its answers from
-    the nodes beside it; the recorder beside them keeps its DDS subscriptions and records all
-    five as rejected, and the actuator held the integrator's strokes only."""
+    the nodes beside it, and the rig its specimen's force from the bellows beside it; the
+    recorder beside them keeps its DDS subscriptions and records all six as rejected, and the actuator held the integrator's strokes only."""
     # The stranger waits for 2 readers of its commands (the recorder and its own sniffer) and 1
     # of its set-points and of its answers (the recorder): the composed nodes are none of them
-    # (the integrator takes its answers from the nodes beside it, in-process).
+    # (the integrator takes its answers from the nodes beside it, in-process, and the rig its
+    # specimen's force).
     stranger = start_stranger('50', '2', '1', '1')
     try:
         # 20 ms per reaction: long enough for the stranger to join mid-run.
@@ -117,11 +118,11 @@ def test_a_strangers_commands_reach_nothing_in_the_composed_process(tmp_path):
             stranger.kill()
             stranger.wait()
     assert summary['exit_code'] == 0 and summary['final_state'] == 'DONE', summary['reason']
-    assert summary['rejected_messages'] == 0 and summary['rejected_recorded'] == 5
+    assert summary['rejected_messages'] == 0 and summary['rejected_recorded'] == 6
     record = read_bag(tmp_path / 'bag')
     assert record.topic('limit_event') == []
     rejected = sorted((t, int(m.step)) for t in ('displacement_command', 'pressure_setpoint',
-                                                 'reaction', 'pressure')
+                                                 'reaction', 'pressure', 'specimen/force')
                       for _, m in record.topic(f'/{t}_rejected'))
     assert rejected == sorted((t, s) for t, s in sent['sent'])
     # The actuator held one stroke per step, the integrator's; never the stranger's 90 mm.

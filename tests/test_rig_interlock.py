@@ -493,3 +493,151 @@ def test_a_repeat_that_comes_while_the_answer_is_delayed_is_not_answered_before_
             assert again.header.stamp == first[0].header.stamp and again.force == first[0].force
     finally:
         stop_nodes(procs)
+
+
+def _publisher(node, ex, cls, topic):
+    """A step-QoS publisher, once a node's subscription has matched it."""
+    pub = node.create_publisher(cls, topic, qos(topology.STEP_QOS))
+    assert spin_until(ex, lambda: pub.get_subscription_count() >= 1, 60.0), topic
+    return pub
+
+
+def _watch(node, topics):
+    """Lists of what the probe hears on each (message type, topic) of `topics`."""
+    heard = {}
+    for cls, topic, q in topics:
+        heard[topic] = []
+        node.create_subscription(cls, topic, heard[topic].append, qos(q))
+    return heard
+
+
+def test_the_sim_rig_reads_only_its_specimens_tagged_force(tmp_path, secret):
+    """The sim rig tags the stroke it sends its specimen, and its load cell reads only a force
+    with the test's tag for `specimen/force`. A forged force of 40 kN and one of 30 kN validly
+    tagged for another topic (`/reaction`), both for the pending step and sent first, are
+    refused (LimitEvents, REPORT) and never read; the rig's answer carries the 1,234 N that
+    came third (before, the first force of the step was read, whoever sent it)."""
+    signer, path = secret
+    procs = start_nodes(tmp_path, path, (('airspring_rig_sim', 'rig'),))
+    try:
+        with ros_node('specimen') as (node, ex):
+            heard = _watch(node, ((DisplacementCommand, topology.SPECIMEN_STROKE,
+                                   topology.STEP_QOS),
+                                  (ReactionMeasurement, topology.REACTION, topology.STEP_QOS),
+                                  (LimitEvent, topology.LIMIT_EVENT, topology.LATCHED_QOS)))
+            force = node.create_publisher(ReactionMeasurement, topology.SPECIMEN_FORCE,
+                                          qos(topology.STEP_QOS))
+            cmd = _publisher(node, ex, DisplacementCommand, topology.DISPLACEMENT_COMMAND)
+            for _ in range(30):  # until the rig's writer to the specimen has matched
+                cmd.publish(command(signer, 0, 0.004))
+                if spin_until(ex, lambda: heard[topology.SPECIMEN_STROKE], 2.0):
+                    break
+            assert spin_until(ex, lambda: force.get_subscription_count() >= 1, 30.0)
+            stroke = heard[topology.SPECIMEN_STROKE][0]
+            force.publish(ReactionMeasurement(step=0, stroke=stroke.stroke, force=4.0e4,
+                                              test_id=signer.test_id, tag=[7] * 32))
+            force.publish(signer.sign(REACTION, '/reaction', ReactionMeasurement(
+                step=0, stroke=stroke.stroke, force=3.0e4)))
+            force.publish(signer.sign(REACTION, '/specimen/force', ReactionMeasurement(
+                step=0, stroke=stroke.stroke, force=1234.0)))
+            assert spin_until(ex, lambda: heard[topology.REACTION]
+                              and len(heard[topology.LIMIT_EVENT]) >= 2, 30.0), heard
+    finally:
+        stop_nodes(procs)
+    assert (stroke.step, stroke.stroke) == (0, 0.004)
+    assert signer.check(CMD, '/specimen/stroke', stroke) == ''
+    assert signer.check(CMD, '/displacement_command', stroke) == 'bad tag'  # bound to its topic
+    assert [(m.step, m.force) for m in heard[topology.REACTION]] == [(0, 1234.0)]
+    assert [(e.node, e.step, e.limit, e.action, e.reason, e.rejected_messages)
+            for e in heard[topology.LIMIT_EVENT]] == [
+        ('rig', 0, 'authentication', LimitEvent.ACTION_REPORT,
+         f'rig: ReactionMeasurement for step 0 refused: bad tag', n) for n in (1, 2)]
+
+
+def test_the_sim_pressure_controller_relays_only_its_bellows_tagged_pressure(tmp_path, secret):
+    """With the valve in the bellows (regulator=valve), the pressure controller forwards each
+    set-point tagged for `specimen/pressure_setpoint` and relays only a pressure tagged for
+    `specimen/pressure`: a forged 0.9 MPa sent first is refused; the 0.21 MPa after it is
+    relayed, tagged for `/pressure`."""
+    signer, path = secret
+    procs = start_nodes(tmp_path, path, (('airspring_rig_sim', 'pressure_controller'),),
+                        extra=('-p', 'specimen_gas:=state', '-p', 'regulator:=valve'))
+    try:
+        with ros_node('bellows') as (node, ex):
+            heard = _watch(node, ((PressureSetpoint, topology.SPECIMEN_PRESSURE_SETPOINT,
+                                   topology.STEP_QOS),
+                                  (PressureMeasurement, topology.PRESSURE, topology.STEP_QOS),
+                                  (LimitEvent, topology.LIMIT_EVENT, topology.LATCHED_QOS)))
+            answer = node.create_publisher(PressureMeasurement, topology.SPECIMEN_PRESSURE,
+                                           qos(topology.STEP_QOS))
+            sp = _publisher(node, ex, PressureSetpoint, topology.PRESSURE_SETPOINT)
+            for _ in range(30):
+                sp.publish(setpoint(signer, 0, 2.1e5))
+                if spin_until(ex, lambda: heard[topology.SPECIMEN_PRESSURE_SETPOINT], 2.0):
+                    break
+            assert spin_until(ex, lambda: answer.get_subscription_count() >= 1, 30.0)
+            answer.publish(PressureMeasurement(step=0, pressure_gauge=9.0e5, settled=True,
+                                               test_id=signer.test_id, tag=[7] * 32))
+            answer.publish(signer.sign(PRESSURE, '/specimen/pressure', PressureMeasurement(
+                step=0, pressure_gauge=2.1e5, settled=True)))
+            assert spin_until(ex, lambda: heard[topology.PRESSURE]
+                              and heard[topology.LIMIT_EVENT], 30.0), heard
+    finally:
+        stop_nodes(procs)
+    forwarded = heard[topology.SPECIMEN_PRESSURE_SETPOINT][0]
+    assert (forwarded.step, forwarded.pressure_gauge) == (0, 2.1e5)
+    assert signer.check(SP, '/specimen/pressure_setpoint', forwarded) == ''
+    assert [(m.step, m.pressure_gauge) for m in heard[topology.PRESSURE]] == [(0, 2.1e5)]
+    assert signer.check(PRESSURE, '/pressure', heard[topology.PRESSURE][0]) == ''
+    assert [(e.node, e.limit, e.reason) for e in heard[topology.LIMIT_EVENT]] == [
+        ('pressure_controller', 'authentication',
+         'pressure_controller: PressureMeasurement for step 0 refused: bad tag')]
+
+
+def test_the_sim_bellows_takes_only_the_tests_stroke_and_pressure(tmp_path, secret):
+    """The simulated bellows (specimen_gas=imposed) takes a stroke tagged for
+    `specimen/stroke` and the pressure controller's pressure tagged for `/pressure`: a 50 mm
+    stroke without a tag and a forged 0.9 MPa, sent first, are refused; its force comes from
+    the 4 mm and 0.2 MPa sent after them, tagged for `specimen/force`."""
+    from airspring_core.specimens.bellows import make_spring
+    from airspring_core.parameters import SPRING_PARAMETERS
+
+    signer, path = secret
+    procs = start_nodes(tmp_path, path, (('airspring_rig_sim', 'bellows'),))
+    try:
+        with ros_node('rig') as (node, ex):
+            heard = _watch(node, ((ReactionMeasurement, topology.SPECIMEN_FORCE,
+                                   topology.STEP_QOS),
+                                  (LimitEvent, topology.LIMIT_EVENT, topology.LATCHED_QOS)))
+            stroke = node.create_publisher(DisplacementCommand, topology.SPECIMEN_STROKE,
+                                           qos(topology.STEP_QOS))
+            pressure = node.create_publisher(PressureMeasurement, topology.PRESSURE,
+                                             qos(topology.STEP_QOS))
+            assert spin_until(ex, lambda: stroke.get_subscription_count() >= 1
+                              and pressure.get_subscription_count() >= 1
+                              and node.count_subscribers(topology.LIMIT_EVENT) >= 1
+                              and node.count_publishers(topology.SPECIMEN_FORCE) >= 1, 60.0)
+            for _ in range(30):  # until the bellows' writers have matched this probe
+                stroke.publish(DisplacementCommand(step=0, stroke=0.05))
+                pressure.publish(PressureMeasurement(step=0, pressure_gauge=9.0e5, settled=True,
+                                                     test_id=signer.test_id, tag=[7] * 32))
+                stroke.publish(signer.sign(CMD, '/specimen/stroke',
+                                           DisplacementCommand(step=0, stroke=0.004)))
+                pressure.publish(signer.sign(PRESSURE, '/pressure', PressureMeasurement(
+                    step=0, pressure_gauge=2.0e5, settled=True)))
+                if spin_until(ex, lambda: heard[topology.SPECIMEN_FORCE], 2.0):
+                    break
+            spin_until(ex, lambda: False, 0.5)
+    finally:
+        stop_nodes(procs)
+    cfg = config.test_parameters(CASE)
+    spring = make_spring({p.name: cfg[p.name] for p in SPRING_PARAMETERS})
+    forces = heard[topology.SPECIMEN_FORCE]
+    assert {(m.step, m.stroke, m.force) for m in forces} == {
+        (0, 0.004, float(spring.force_at_pressure(0.004, 2.0e5)))}
+    assert all(signer.check(REACTION, '/specimen/force', m) == '' for m in forces)
+    reasons = {e.reason for e in heard[topology.LIMIT_EVENT]}
+    assert reasons == {'bellows: DisplacementCommand for step 0 refused: no test id '
+                       '(unauthenticated)',
+                       'bellows: PressureMeasurement for step 0 refused: bad tag'}
+    assert {e.node for e in heard[topology.LIMIT_EVENT]} == {'bellows'}

@@ -1,8 +1,8 @@
 """The stranger of issue 13: during a real `airspring run`, a separate process on the test's ROS
 domain publishes a DisplacementCommand for a future step with a 90 mm stroke, one for the awaited
 step with a forged tag, and a 1.5 MPa set-point; then answers of its own for the awaited step,
-before the rig's: a ReactionMeasurement of 40 kN at 90 mm without a tag and a PressureMeasurement
-with a forged tag. Nothing moves and nothing is computed from them: the recorded stroke never
+before the rig's: a ReactionMeasurement of 40 kN at 90 mm without a tag, a PressureMeasurement
+with a forged tag, and a 40 kN specimen force to the rig with a forged tag. Nothing moves and nothing is computed from them: the recorded stroke never
 leaves the integrator's path, the refused messages are counted and reported, the LimitEvents
 name the nodes that refused them, and the report uses only the integrator's commands and the
 rig side's answers.
@@ -104,15 +104,18 @@ def test_the_stroke_never_leaves_the_integrators_path(stranger_run):
 def test_refused_messages_are_counted_reported_and_recorded_apart(stranger_run):
     summary, sent, sim, bag = stranger_run
     record = read_bag(bag)
-    # Two commands to the rig, one set-point to the pressure controller, a reaction and a
-    # pressure measurement to the integrator, each refused once.
-    assert summary['rejected_messages'] == 5
-    assert summary['rejected_recorded'] == 5
+    # Two commands and a specimen force to the rig, one set-point to the pressure controller, a
+    # reaction and a pressure measurement to the integrator, and that pressure to the bellows
+    # (it takes the controller's, specimen_gas=imposed), each refused once.
+    assert summary['rejected_messages'] == 7
+    assert summary['rejected_recorded'] == 6
     events = [m for _, m in record.topic('limit_event')]
     assert sorted((e.node, e.limit, e.action) for e in events) == [
+        ('bellows', 'authentication', LimitEvent.ACTION_REPORT),
         ('integrator', 'authentication', LimitEvent.ACTION_REPORT),
         ('integrator', 'authentication', LimitEvent.ACTION_REPORT),
         ('pressure_controller', 'authentication', LimitEvent.ACTION_REPORT),
+        ('rig', 'authentication', LimitEvent.ACTION_REPORT),
         ('rig', 'authentication', LimitEvent.ACTION_REPORT),
         ('rig', 'authentication', LimitEvent.ACTION_REPORT)]
     reasons = sorted(e.reason for e in events)
@@ -121,6 +124,8 @@ def test_refused_messages_are_counted_reported_and_recorded_apart(stranger_run):
     assert [r for r in reasons if r.startswith('integrator')] == [
         f'integrator: PressureMeasurement for step {step} refused: bad tag',
         f'integrator: ReactionMeasurement for step {step} refused: no test id (unauthenticated)']
+    assert f'bellows: PressureMeasurement for step {step} refused: bad tag' in reasons
+    assert f'rig: ReactionMeasurement for step {step} refused: bad tag' in reasons
     # The recorder kept them, apart from the integrator's commands.
     rejected = record.topic('/displacement_command_rejected')
     assert sorted(int(m.step) for _, m in rejected) == sorted(
@@ -133,7 +138,9 @@ def test_refused_messages_are_counted_reported_and_recorded_apart(stranger_run):
         [(step, 40000.0)]
     assert [(int(m.step), m.pressure_gauge) for _, m in record.topic('/pressure_rejected')] == \
         [(step, 9.0e5)]
-    for topic in ('/reaction', '/pressure'):
+    assert [(int(m.step), m.force) for _, m in record.topic('/specimen/force_rejected')] == \
+        [(step, 40000.0)]
+    for topic in ('/reaction', '/pressure', '/specimen/force'):
         answers = record.topic(topic)
         assert [int(m.step) for _, m in answers] == list(range(STEPS + 1)), topic
         assert all(m.test_id == summary['test_id'] for _, m in answers), topic
@@ -146,7 +153,7 @@ def test_refused_messages_are_counted_reported_and_recorded_apart(stranger_run):
         (bag.parent / summary['run_dir'] / 'test.secret').read_text())['test_id']
     assert all(m.test_id == summary['test_id'] for _, m in record.topic('/displacement_command'))
     # The operator's status says so too.
-    assert record.topic('status')[-1][1].rejected_messages == 5
+    assert record.topic('status')[-1][1].rejected_messages == 7
     print(f'\nrejected_messages {summary["rejected_messages"]}, recorded apart '
           f'{summary["rejected_recorded"]}: {summary["limit_events"]}')
 

@@ -13,9 +13,11 @@ publishes, once each:
   3. a PressureSetpoint for a future step at 1.5 MPa gauge, without a tag;
   4. a ReactionMeasurement for the awaited step (its command is out, its answer is not yet:
      the test's rig answers 20 ms late) at a 90 mm stroke and 40 kN, without a tag;
-  5. a PressureMeasurement for that step at 0.9 MPa gauge, the test's id and a forged tag.
-It waits until ANSWER_READERS (default 2: the integrator and the recorder) read the answer
-topics, and until every reader has acknowledged them and prints one JSON line of what it sent. The
+  5. a PressureMeasurement for that step at 0.9 MPa gauge, the test's id and a forged tag;
+  6. a specimen force (`specimen/force`, the simulated bellows' answer to the rig) for that step
+     at 40 kN, the test's id and a forged tag.
+It waits until ANSWER_READERS (default 2: the integrator and the recorder; the rig and the
+recorder of the specimen's force) read the answer topics, and until every reader has acknowledged them and prints one JSON line of what it sent. The
 ROS domain comes from the environment (ROS_DOMAIN_ID).
 
 Its first line, once its node and endpoints exist, is {"ready": true}: the test starts its run only
@@ -62,8 +64,10 @@ def main():
                                          qos(topology.STEP_QOS))
     pressure_pub = node.create_publisher(PressureMeasurement, topology.PRESSURE,
                                          qos(topology.STEP_QOS))
+    force_pub = node.create_publisher(ReactionMeasurement, topology.SPECIMEN_FORCE,
+                                      qos(topology.STEP_QOS))
     pubs = {'displacement_command': cmd_pub, 'pressure_setpoint': sp_pub,
-            'reaction': reaction_pub, 'pressure': pressure_pub}
+            'reaction': reaction_pub, 'pressure': pressure_pub, 'specimen/force': force_pub}
     print(json.dumps({'ready': True}), flush=True)
     deadline = time.monotonic() + 120.0
     while True:
@@ -74,7 +78,8 @@ def main():
                 and seen['test_id'] and cmd_pub.get_subscription_count() >= cmd_readers
                 and sp_pub.get_subscription_count() >= sp_readers
                 and reaction_pub.get_subscription_count() >= answer_readers
-                and pressure_pub.get_subscription_count() >= answer_readers):
+                and pressure_pub.get_subscription_count() >= answer_readers
+                and force_pub.get_subscription_count() >= answer_readers):
             break
         ended = s is not None and s.state in (TestStatus.STATE_DONE, TestStatus.STATE_ABORTED)
         if ended or time.monotonic() > deadline:
@@ -86,7 +91,8 @@ def main():
                 'command_readers': cmd_pub.get_subscription_count(), 'wanted': cmd_readers,
                 'setpoint_readers': sp_pub.get_subscription_count(), 'wanted_sp': sp_readers,
                 'answer_readers': [reaction_pub.get_subscription_count(),
-                                   pressure_pub.get_subscription_count()],
+                                   pressure_pub.get_subscription_count(),
+                                   force_pub.get_subscription_count()],
                 'wanted_answers': answer_readers,
                 'after_step': after}), flush=True)
             return 1
@@ -100,6 +106,9 @@ def main():
         ('reaction', ReactionMeasurement(step=step + 1, stroke=0.09, force=40000.0)),
         ('pressure', PressureMeasurement(step=step + 1, pressure_gauge=9.0e5, settled=True,
                                          test_id=seen['test_id'], tag=list(os.urandom(32)))),
+        ('specimen/force', ReactionMeasurement(step=step + 1, stroke=0.09, force=40000.0,
+                                               test_id=seen['test_id'],
+                                               tag=list(os.urandom(32)))),
     ]
     for topic, msg in sent:
         pubs[topic].publish(msg)

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from airspring_core import topology
+
 TAG_SIZE = 32  # bytes of an HMAC-SHA256 tag
 SECRET_SIZE = 32  # bytes of a test's secret
 
@@ -34,17 +36,14 @@ PARAMETER = 'auth_file'
 # The fields that are tagged, in order, for each tagged message type: (field, kind).
 # Kinds: 'u64' (unsigned 64-bit), 'f64' (IEEE 754 double, bit-exact).
 SIGNED_FIELDS = {
-    'airspring_msgs/msg/DisplacementCommand': (('step', 'u64'), ('time', 'f64'),
-                                               ('stroke', 'f64')),
-    'airspring_msgs/msg/PressureSetpoint': (('step', 'u64'), ('pressure_gauge', 'f64')),
+    topology.DISPLACEMENT_COMMAND_TYPE: (('step', 'u64'), ('time', 'f64'), ('stroke', 'f64')),
+    topology.PRESSURE_SETPOINT_TYPE: (('step', 'u64'), ('pressure_gauge', 'f64')),
     # The rig side's answers, tagged by the node that measured them (a bool as 0 or 1).
-    'airspring_msgs/msg/ReactionMeasurement': (('step', 'u64'), ('stroke', 'f64'),
-                                               ('force', 'f64')),
-    'airspring_msgs/msg/PressureMeasurement': (('step', 'u64'), ('pressure_gauge', 'f64'),
-                                               ('settled', 'u64')),
+    topology.REACTION_TYPE: (('step', 'u64'), ('stroke', 'f64'), ('force', 'f64')),
+    topology.PRESSURE_TYPE: (('step', 'u64'), ('pressure_gauge', 'f64'), ('settled', 'u64')),
 }
 # The tagged answers (the rest of SIGNED_FIELDS are the integrator's commands).
-MEASUREMENTS = ('airspring_msgs/msg/ReactionMeasurement', 'airspring_msgs/msg/PressureMeasurement')
+MEASUREMENTS = (topology.REACTION_TYPE, topology.PRESSURE_TYPE)
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ Limits and their units are those of the integrator's parameters (`max_stroke` [m
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Mapping, Optional, Tuple
+from typing import Callable, Mapping, Optional, Sequence, Tuple
 
 from airspring_core import auth, topology
 from airspring_core.auth import Signer
@@ -59,18 +59,18 @@ TRIPPED = 'tripped'
 
 # The commands a node takes: message type -> (value field, limits checked on it).
 COMMANDS = {
-    'airspring_msgs/msg/DisplacementCommand': ('stroke', ('max_stroke', 'max_stroke_increment')),
-    'airspring_msgs/msg/PressureSetpoint': ('pressure_gauge', ('max_pressure',)),
+    topology.DISPLACEMENT_COMMAND_TYPE: ('stroke', ('max_stroke', 'max_stroke_increment')),
+    topology.PRESSURE_SETPOINT_TYPE: ('pressure_gauge', ('max_pressure',)),
 }
 # The answer a node publishes to each command type, tagged with the test's id (auth).
 ANSWERS = {
-    'airspring_msgs/msg/DisplacementCommand': 'airspring_msgs/msg/ReactionMeasurement',
-    'airspring_msgs/msg/PressureSetpoint': 'airspring_msgs/msg/PressureMeasurement',
+    topology.DISPLACEMENT_COMMAND_TYPE: topology.REACTION_TYPE,
+    topology.PRESSURE_SETPOINT_TYPE: topology.PRESSURE_TYPE,
 }
 # The topics (relative to the node's namespace) of each command type and of its answer.
 TOPICS = {
-    'airspring_msgs/msg/DisplacementCommand': (topology.DISPLACEMENT_COMMAND, topology.REACTION),
-    'airspring_msgs/msg/PressureSetpoint': (topology.PRESSURE_SETPOINT, topology.PRESSURE),
+    topology.DISPLACEMENT_COMMAND_TYPE: (topology.DISPLACEMENT_COMMAND, topology.REACTION),
+    topology.PRESSURE_SETPOINT_TYPE: (topology.PRESSURE_SETPOINT, topology.PRESSURE),
 }
 
 
@@ -142,7 +142,8 @@ class Interlock:
     """One node's check of the commands of one message type.
 
     :param node: the node's name, named in every refusal
-    :param type_name: 'airspring_msgs/msg/DisplacementCommand' or '.../PressureSetpoint'
+    :param type_name: a command type (COMMANDS: topology.DISPLACEMENT_COMMAND_TYPE or
+        topology.PRESSURE_SETPOINT_TYPE)
     :param limits: the test's limits
     :param signer: the test's signer; None = no authentication (a warning for the node to log)
     :param topics: with a signer, the fully qualified topics of the node's commands and of its
@@ -244,14 +245,20 @@ class Interlock:
         """`msg`, this node's answer to a command (ANSWERS), with the test's id and its tag
         (auth.Signer.sign; the integrator refuses an answer without them); as it is without
         authentication. Returns msg."""
+        return self.sign(ANSWERS[self.type_name], self.topics[1] if self.topics else '', msg)
+
+    def sign(self, type_name: str, topic: str, msg):
+        """`msg` of `type_name` (auth.SIGNED_FIELDS) with the test's id and its tag for `topic`
+        (fully qualified: a simulated rig's stroke to its specimen); as it is without
+        authentication. Returns msg."""
         if self.signer is not None:
-            self.signer.sign(ANSWERS[self.type_name], self.topics[1], msg)
+            self.signer.sign(type_name, topic, msg)
         return msg
 
     def check_answer(self, type_name: str, topic: str, msg) -> Optional[Refusal]:
-        """`answer_refusal` of an answer this node takes on `topic` (the hardware rig waits
+        """`tag_refusal` of an answer this node takes on `topic` (the hardware rig waits
         for the pressure controller's), counted with its refused commands."""
-        refusal = answer_refusal(self.node, self.signer, type_name, topic, msg, self.rejected)
+        refusal = tag_refusal(self.node, self.signer, type_name, topic, msg, self.rejected)
         if refusal is not None:
             self.rejected += 1
         return refusal
@@ -275,13 +282,12 @@ class Interlock:
                                        self.rejected))
 
 
-def answer_refusal(node: str, signer: Optional[Signer], type_name: str, topic: str, msg,
-                   rejected: int) -> Optional[Refusal]:
-    """None when answer `msg` (a ReactionMeasurement or PressureMeasurement: ANSWERS), received
-    on `topic` (fully qualified), carries this test's id and a valid tag for that topic, or
-    when there is no authentication (`signer` None); else
-    the refusal (ACTION_REPORT: the answer is dropped and the test waits for the rig side's
-    own), the `rejected + 1`-th of `node`."""
+def tag_refusal(node: str, signer: Optional[Signer], type_name: str, topic: str, msg,
+                rejected: int) -> Optional[Refusal]:
+    """None when `msg` (any tagged type: auth.SIGNED_FIELDS), received on `topic` (fully
+    qualified), carries this test's id and a valid tag for that topic, or when there is no
+    authentication (`signer` None); else the refusal (ACTION_REPORT: the message is dropped; an
+    answer's test waits for the rig side's own), the `rejected + 1`-th of `node`."""
     if signer is None:
         return None
     why = signer.check(type_name, topic, msg)
@@ -291,6 +297,40 @@ def answer_refusal(node: str, signer: Optional[Signer], type_name: str, topic: s
     return Refusal(node, step, AUTHENTICATION, math.nan, math.nan, ACTION_REPORT,
                    f'{node}: {type_name.rsplit("/", 1)[-1]} for step {step} refused: {why}',
                    rejected + 1)
+
+
+class Tags:
+    """The tags of a node that takes no command of its own to limit (the simulated bellows, the
+    replay rig): it tags what it publishes and checks the tag of what it takes, bound to its
+    topics, which are resolved once.
+
+    :param node: the node's name, named in every refusal
+    :param signer: the test's signer; None = no authentication (nothing tagged or checked)
+    :param resolve: the node's topic resolution (rclpy's `Node.resolve_topic_name`)
+    :param topics: the node's topics (relative names) that carry tagged messages
+    """
+
+    def __init__(self, node: str, signer: Optional[Signer], resolve: Callable[[str], str],
+                 topics: Sequence[str]):
+        self.node = node
+        self.signer = signer
+        self.topics = {name: resolve(name) for name in topics}
+        self.rejected = 0  # messages refused: without the test's id or a valid tag
+
+    def sign(self, type_name: str, topic: str, msg):
+        """`msg` with the test's id and its tag for `topic` (one of `topics`); as it is
+        without authentication. Returns msg."""
+        if self.signer is not None:
+            self.signer.sign(type_name, self.topics[topic], msg)
+        return msg
+
+    def refusal(self, type_name: str, topic: str, msg) -> Optional[Refusal]:
+        """`tag_refusal` of `msg`, taken on `topic` (one of `topics`), counted."""
+        refusal = tag_refusal(self.node, self.signer, type_name, self.topics[topic], msg,
+                              self.rejected)
+        if refusal is not None:
+            self.rejected += 1
+        return refusal
 
 
 def for_node(node: str, type_name: str, params: Mapping,

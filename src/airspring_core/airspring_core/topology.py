@@ -15,6 +15,11 @@ DISPLACEMENT_COMMAND = 'displacement_command'
 REACTION = 'reaction'
 PRESSURE_SETPOINT = 'pressure_setpoint'
 PRESSURE = 'pressure'
+# The ROS types of the step loop's messages (the commands, and the answers the rig side tags).
+DISPLACEMENT_COMMAND_TYPE = 'airspring_msgs/msg/DisplacementCommand'
+PRESSURE_SETPOINT_TYPE = 'airspring_msgs/msg/PressureSetpoint'
+REACTION_TYPE = 'airspring_msgs/msg/ReactionMeasurement'
+PRESSURE_TYPE = 'airspring_msgs/msg/PressureMeasurement'
 STATUS = 'status'
 LIMIT_EVENT = 'limit_event'
 TEST_PARAMETERS = 'test_parameters'
@@ -95,14 +100,14 @@ PARAMETERS_QOS = QosSpec('keep_last', 'reliable', 'transient_local', depth=1)
 
 # Every topic of a test, as recorded to its bag: (name, type, QoS).
 RECORDED_TOPICS = (
-    (DISPLACEMENT_COMMAND, 'airspring_msgs/msg/DisplacementCommand', STEP_QOS),
-    (PRESSURE_SETPOINT, 'airspring_msgs/msg/PressureSetpoint', STEP_QOS),
-    (REACTION, 'airspring_msgs/msg/ReactionMeasurement', STEP_QOS),
-    (PRESSURE, 'airspring_msgs/msg/PressureMeasurement', STEP_QOS),
-    (SPECIMEN_STROKE, 'airspring_msgs/msg/DisplacementCommand', STEP_QOS),
-    (SPECIMEN_FORCE, 'airspring_msgs/msg/ReactionMeasurement', STEP_QOS),
-    (SPECIMEN_PRESSURE_SETPOINT, 'airspring_msgs/msg/PressureSetpoint', STEP_QOS),
-    (SPECIMEN_PRESSURE, 'airspring_msgs/msg/PressureMeasurement', STEP_QOS),
+    (DISPLACEMENT_COMMAND, DISPLACEMENT_COMMAND_TYPE, STEP_QOS),
+    (PRESSURE_SETPOINT, PRESSURE_SETPOINT_TYPE, STEP_QOS),
+    (REACTION, REACTION_TYPE, STEP_QOS),
+    (PRESSURE, PRESSURE_TYPE, STEP_QOS),
+    (SPECIMEN_STROKE, DISPLACEMENT_COMMAND_TYPE, STEP_QOS),
+    (SPECIMEN_FORCE, REACTION_TYPE, STEP_QOS),
+    (SPECIMEN_PRESSURE_SETPOINT, PRESSURE_SETPOINT_TYPE, STEP_QOS),
+    (SPECIMEN_PRESSURE, PRESSURE_TYPE, STEP_QOS),
     (STATUS, 'airspring_msgs/msg/TestStatus', STATUS_QOS),
     (LIMIT_EVENT, 'airspring_msgs/msg/LimitEvent', LATCHED_QOS),
     (TEST_PARAMETERS, 'std_msgs/msg/String', PARAMETERS_QOS),

@@ -166,23 +166,23 @@ def test_an_answer_without_the_tests_tag_is_refused_and_a_signed_one_taken():
     reaction = rig.sign_answer(SimpleNamespace(step=4, stroke=0.01, force=2.0e4, test_id='',
                                                tag=b''))
     assert reaction.test_id == creds.test_id
-    assert il.answer_refusal('integrator', signer, il.ANSWERS[CMD], '/reaction', reaction,
+    assert il.tag_refusal('integrator', signer, il.ANSWERS[CMD], '/reaction', reaction,
                              0) is None
     forged = SimpleNamespace(step=4, stroke=0.01, force=4.0e4, test_id=creds.test_id,
                              tag=reaction.tag)                # the tag of another force
-    r = il.answer_refusal('integrator', signer, il.ANSWERS[CMD], '/reaction', forged, 2)
+    r = il.tag_refusal('integrator', signer, il.ANSWERS[CMD], '/reaction', forged, 2)
     assert (r.node, r.step, r.limit, r.action, r.rejected_messages) == (
         'integrator', 4, il.AUTHENTICATION, il.ACTION_REPORT, 3)
     assert r.reason == 'integrator: ReactionMeasurement for step 4 refused: bad tag'
     other = auth.Signer(auth.new_credentials())               # another test's node
-    assert 'is not this test' in il.answer_refusal(
+    assert 'is not this test' in il.tag_refusal(
         'integrator', signer, il.ANSWERS[CMD], '/reaction', other.sign(
             il.ANSWERS[CMD], '/reaction', SimpleNamespace(step=4, stroke=0.01, force=2.0e4)),
         0).reason
     # Another corner's answer, validly tagged for its own topic, fails on this one's.
-    assert il.answer_refusal('integrator', signer, il.ANSWERS[CMD], '/fl/reaction', reaction,
+    assert il.tag_refusal('integrator', signer, il.ANSWERS[CMD], '/fl/reaction', reaction,
                              0).reason.endswith('refused: bad tag')
-    assert il.answer_refusal('integrator', None, il.ANSWERS[CMD], '/reaction', forged,
+    assert il.tag_refusal('integrator', None, il.ANSWERS[CMD], '/reaction', forged,
                              0) is None
     # A node's refused answers count with its refused commands.
     pc = il.Interlock('rig', SP, il.Limits.from_params(PARAMS), signer, PC_TOPICS)

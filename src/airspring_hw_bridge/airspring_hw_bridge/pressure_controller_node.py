@@ -19,7 +19,7 @@ class HwPressureControllerNode(BridgeNode):
     """The pressure regulator behind the pressure-controller interface."""
 
     role = 'pressure_regulator'
-    command_type = 'airspring_msgs/msg/PressureSetpoint'
+    command_type = topology.PRESSURE_SETPOINT_TYPE
     device_name = 'pressure regulator'
 
     def __init__(self):

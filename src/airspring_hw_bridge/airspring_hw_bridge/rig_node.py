@@ -28,7 +28,7 @@ class HwRigNode(BridgeNode):
     """The test machine behind the rig interface."""
 
     role = 'test_machine'
-    command_type = 'airspring_msgs/msg/DisplacementCommand'
+    command_type = topology.DISPLACEMENT_COMMAND_TYPE
     device_name = 'test machine'
 
     def __init__(self):
@@ -52,7 +52,7 @@ class HwRigNode(BridgeNode):
 
     def _on_pressure(self, msg: PressureMeasurement) -> None:
         # (only the test's pressure controller's: a stranger's would release hw.wait_for_pressure)
-        refusal = self.interlock.check_answer('airspring_msgs/msg/PressureMeasurement',
+        refusal = self.interlock.check_answer(topology.PRESSURE_TYPE,
                                               self._pressure_topic, msg)
         if refusal is not None:
             publish_refusal(self, self._limit_pub, refusal)

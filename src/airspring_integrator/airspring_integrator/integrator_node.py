@@ -34,9 +34,6 @@ from airspring_integrator.status_bytes import stamp_ns
 from airspring_core import topology
 from airspring_ros import MatchReport, declare, header_stamp, publish_refusal, qos, run_node
 
-REACTION_TYPE = 'airspring_msgs/msg/ReactionMeasurement'
-PRESSURE_TYPE = 'airspring_msgs/msg/PressureMeasurement'
-
 SOFTWARE_VERSION = '0.1.0'
 # [s] the longest the node waits at the end for its final status to be committed by the recorder
 # (without a recorder: acknowledged by every reader)
@@ -173,7 +170,7 @@ class IntegratorNode(Node):
         topic = self._answer_topics[j][0]
 
         def on_reaction(msg: ReactionMeasurement, recorded: bool = False) -> None:
-            if not recorded and self._refused(REACTION_TYPE, topic, msg):
+            if not recorded and self._refused(topology.REACTION_TYPE, topic, msg):
                 return
             if not recorded and self._receipts.gates(topic):
                 self._offer(topic, msg, lambda: on_reaction(msg, True))
@@ -185,7 +182,7 @@ class IntegratorNode(Node):
         topic = self._answer_topics[j][1]
 
         def on_pressure(msg: PressureMeasurement, recorded: bool = False) -> None:
-            if not recorded and self._refused(PRESSURE_TYPE, topic, msg):
+            if not recorded and self._refused(topology.PRESSURE_TYPE, topic, msg):
                 return
             if not recorded and self._receipts.gates(topic):
                 self._offer(topic, msg, lambda: on_pressure(msg, True))
@@ -199,7 +196,7 @@ class IntegratorNode(Node):
         rejected_messages and reported as a LimitEvent (ACTION_REPORT); the test goes on and
         waits for the rig side's own answer."""
         name = self.get_name()
-        refusal = interlock.answer_refusal(name, self._signer, type_name, topic, msg,
+        refusal = interlock.tag_refusal(name, self._signer, type_name, topic, msg,
                                            self._rejected.get(name, 0))
         if refusal is None:
             return False
@@ -313,8 +310,8 @@ class IntegratorNode(Node):
             out.header.stamp = stamp
             if self._signer is not None:
                 sp_topic, cmd_topic = self._command_topics[j]
-                self._signer.sign('airspring_msgs/msg/PressureSetpoint', sp_topic, sp)
-                self._signer.sign('airspring_msgs/msg/DisplacementCommand', cmd_topic, out)
+                self._signer.sign(topology.PRESSURE_SETPOINT_TYPE, sp_topic, sp)
+                self._signer.sign(topology.DISPLACEMENT_COMMAND_TYPE, cmd_topic, out)
             self._sp_pubs[j].publish(sp)
             self._cmd_pubs[j].publish(out)
         self._sent_at = time.monotonic()

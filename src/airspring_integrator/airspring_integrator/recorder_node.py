@@ -19,9 +19,9 @@ and header stamp of the last message it recorded on each answer topic (reaction,
 airspring_core.receipts), at the hold's first status and after each answer: after a watchdog hold
 the integrator accepts a specimen's answers only once the recorder has them.
 With `auth_file` set the recorder verifies the test id and tag (airspring_core.auth) of each
-command, set-point, reaction and pressure measurement that comes over DDS (one published in its
-own process is one of the test's nodes') and records one that fails under `<topic>_rejected`
-instead: the bag holds everything, and nothing that reads those topics (report, replay, resume)
+command, set-point, reaction and pressure measurement that comes over DDS, on the step's topics
+and on the simulated specimen's (one published in its own process is one of the test's nodes'),
+and records one that fails under `<topic>_rejected` instead: the bag holds everything, and nothing that reads those topics (report, replay, resume)
 ever uses it.
 """
 
@@ -45,8 +45,9 @@ from airspring_core.topology import (DISPLACEMENT_COMMAND, EXIT_ABORTED, PRESSUR
                                      RECORDER_COMMITTED, RECORDER_FINAL, STATUS, TEST_PARAMETERS)
 from airspring_ros import MatchReport, now_ns, qos, run_node
 
-# The topics whose messages carry the test's id and tag (auth.SIGNED_FIELDS).
-SIGNED_TOPICS = (DISPLACEMENT_COMMAND, PRESSURE_SETPOINT, topology.REACTION, topology.PRESSURE)
+# The topics whose messages carry the test's id and tag (auth.SIGNED_FIELDS): the step's
+# commands and answers, and the simulated specimen's (its stroke, force, set-point and pressure).
+SIGNED_TOPICS = topology.STEP_TOPICS
 
 PARAMETERS_QOS = qos(topology.PARAMETERS_QOS)
 LATCHED_QOS = qos(topology.LATCHED_QOS)  # the last 10 kept for a late reader

@@ -15,20 +15,27 @@ to the rig and the measured pressure to the controller (`specimen/pressure`). La
 virtual; with `time_scale` > 0 the settling and the hold take that fraction of it on the wall
 clock (a one-shot timer) before the answers go out, as the ideal regulator's settling does.
 
+With the test's secret (`auth_file`) what it takes and what it answers carry the test's tag,
+bound to their topics, as the commands do (airspring_core.auth): a stroke, set-point or pressure
+from anyone but the test's rig and pressure controller is refused (a LimitEvent, REPORT) and
+never reaches the specimen, and its force and pressure are tagged for the rig and the controller,
+which refuse anyone else's.
+
 A lifecycle node (airspring_rig_sim.lifecycle): it answers only while it is active.
 """
 
-from airspring_msgs.msg import (DisplacementCommand, PressureMeasurement, PressureSetpoint,
-                                ReactionMeasurement)
+from airspring_msgs.msg import (DisplacementCommand, LimitEvent, PressureMeasurement,
+                                PressureSetpoint, ReactionMeasurement)
 
-from airspring_core import topology
+from airspring_core import auth, interlock, topology
 from airspring_core.rig.valve import ValveRegulator
 from airspring_core.specimens.bellows import make_spring
 from airspring_core.specimens.gas import GasSpecimen
-from airspring_core.parameters import (GAS_PARAMETERS, REGULATOR_PARAMETERS, RIG_PARAMETERS, SPRING_PARAMETERS,
-                                       check_gas, pick, valve_arguments)
+from airspring_core.parameters import (GAS_PARAMETERS, REGULATOR_PARAMETERS, RIG_PARAMETERS,
+                                       SAFETY_PARAMETERS, SPRING_PARAMETERS, check_gas, pick,
+                                       valve_arguments)
 from airspring_core.step_gate import IGNORED, NEW, REPEAT, StepGate
-from airspring_ros import header_stamp, run_node
+from airspring_ros import header_stamp, publish_refusal, run_node
 from airspring_rig_sim.lifecycle import SimLifecycleNode
 
 
@@ -39,9 +46,15 @@ class BellowsNode(SimLifecycleNode):
         super().__init__('bellows', (*SPRING_PARAMETERS, *GAS_PARAMETERS,
                                      *pick(REGULATOR_PARAMETERS, *_GAS_REGULATOR),
                                      *pick(RIG_PARAMETERS, 'rate_limit', 'hold_time',
-                                           'time_scale')), **node_args)
+                                           'time_scale'),
+                                     *pick(SAFETY_PARAMETERS, auth.PARAMETER)), **node_args)
         check_gas(self.cfg)
         self.ignored = 0
+        self._tags = interlock.Tags(self.get_name(), auth.signer_from(self.cfg),
+                                    self.resolve_topic_name, (
+                                        topology.SPECIMEN_STROKE, topology.SPECIMEN_FORCE,
+                                        topology.SPECIMEN_PRESSURE_SETPOINT,
+                                        topology.SPECIMEN_PRESSURE, topology.PRESSURE))
         self._stroke_gate = None  # made by the first configure, with the specimen: see there
         self.autostart()
 
@@ -51,6 +64,7 @@ class BellowsNode(SimLifecycleNode):
             # cleanup and a new configure keep them: a repeated stroke or set-point is answered
             # again, never re-applied.
             self._specimen()
+        self._limit_pub = self.publisher(LimitEvent, topology.LIMIT_EVENT, topology.LATCHED_QOS)
         self._pub = self.publisher(ReactionMeasurement, topology.SPECIMEN_FORCE,
                                    topology.STEP_QOS)
         self._pressure_pub = self.publisher(PressureMeasurement, topology.SPECIMEN_PRESSURE,
@@ -85,7 +99,17 @@ class BellowsNode(SimLifecycleNode):
         self._delayed = None  # state: the answer of a step that waits for its lab time
         self._stroke_gate = StepGate(topology.SPECIMEN_STROKE)  # (last: the specimen is made)
 
+    def _untagged(self, type_name: str, topic: str, msg) -> bool:
+        """True for a message without the test's id and a valid tag for `topic` (published as
+        a LimitEvent, REPORT); never for one when there is no authentication."""
+        refusal = self._tags.refusal(type_name, topic, msg)
+        if refusal is not None:
+            publish_refusal(self, self._limit_pub, refusal)
+        return refusal is not None
+
     def _on_stroke(self, msg: DisplacementCommand) -> None:
+        if self._untagged(topology.DISPLACEMENT_COMMAND_TYPE, topology.SPECIMEN_STROKE, msg):
+            return
         if self._store(self._stroke_gate, self._stroke, msg.step, stroke=msg.stroke) == REPEAT:
             if self._last is not None and self._last.step == msg.step:
                 self._pub.publish(self._last)  # the rig asks again: answer again, same force
@@ -101,6 +125,8 @@ class BellowsNode(SimLifecycleNode):
     def _on_pressure(self, msg: PressureMeasurement) -> None:
         if self._gas is not None:
             return  # the air is this node's own: the controller's relay of it is not an input
+        if self._untagged(topology.PRESSURE_TYPE, topology.PRESSURE, msg):
+            return
         self._store(self._pressure_gate, self._pressure, msg.step,
                     pressure_gauge=msg.pressure_gauge)
 
@@ -110,6 +136,9 @@ class BellowsNode(SimLifecycleNode):
             self.get_logger().warn(f'ignored: set-point of step {msg.step} on '
                                    f'{topology.SPECIMEN_PRESSURE_SETPOINT} with specimen_gas='
                                    'imposed')
+            return
+        if self._untagged(topology.PRESSURE_SETPOINT_TYPE, topology.SPECIMEN_PRESSURE_SETPOINT,
+                         msg):
             return
         verdict = self._store(self._pressure_gate, self._pressure, msg.step,
                               pressure_gauge=msg.pressure_gauge)
@@ -145,7 +174,8 @@ class BellowsNode(SimLifecycleNode):
         except ValueError as exc:
             self.get_logger().error(f'step {step}: no force: {exc}')
             return
-        out = ReactionMeasurement(step=step, stroke=stroke, force=force)
+        out = self._tags.sign(topology.REACTION_TYPE, topology.SPECIMEN_FORCE,
+                              ReactionMeasurement(step=step, stroke=stroke, force=force))
         out.header.stamp = header_stamp(self.get_clock())
         self._last = out
         self._pub.publish(out)
@@ -179,10 +209,12 @@ class BellowsNode(SimLifecycleNode):
     def _publish_gas(self, step: int, pressure_gauge: float, settled: bool, stroke: float,
                      force: float) -> None:
         stamp = header_stamp(self.get_clock())
-        pressure = PressureMeasurement(step=step, pressure_gauge=pressure_gauge,
-                                       settled=settled)
+        pressure = self._tags.sign(topology.PRESSURE_TYPE, topology.SPECIMEN_PRESSURE,
+                                   PressureMeasurement(step=step, pressure_gauge=pressure_gauge,
+                                                       settled=settled))
         pressure.header.stamp = stamp
-        out = ReactionMeasurement(step=step, stroke=stroke, force=force)
+        out = self._tags.sign(topology.REACTION_TYPE, topology.SPECIMEN_FORCE,
+                              ReactionMeasurement(step=step, stroke=stroke, force=force))
         out.header.stamp = stamp
         self._last_pressure, self._last, self._delayed = pressure, out, None
         self._pressure_pub.publish(pressure)

@@ -11,7 +11,8 @@ never changes the pressure and is published as a LimitEvent naming the node.
 regulator=valve or off (specimen_gas=state): the valve acts on the bellows' own air, so it lives
 in the bellows node; this node keeps its interface (PressureSetpoint in, PressureMeasurement out,
 same topics and QoS), its interlock and its step gate, forwards each admitted set-point on
-`specimen/pressure_setpoint` and relays the bellows' measured pressure of the same step.
+`specimen/pressure_setpoint` and relays the bellows' measured pressure of the same step (both
+tagged, bound to their topics: a pressure from anyone but the test's bellows is refused).
 
 A lifecycle node (airspring_rig_sim.lifecycle): set-points are taken only while it is active.
 """
@@ -40,13 +41,17 @@ class PressureControllerNode(SimLifecycleNode):
         check_gas(self.cfg)
         # Built once, as the hardware bridge's: a trip stays latched across cleanup/configure.
         self._interlock = interlock.for_node(
-            self.get_name(), 'airspring_msgs/msg/PressureSetpoint', self.cfg,
+            self.get_name(), topology.PRESSURE_SETPOINT_TYPE, self.cfg,
             self.resolve_topic_name)
         # With regulator=off the bellows is sealed on its own air: nothing acts on the
         # set-point, which may fall below ambient as the gas expands (loop._below_ambient).
         self._interlock.below_ambient = self.cfg['regulator'] == 'off'
         if self._interlock.signer is None:
             self.get_logger().warn(interlock.UNAUTHENTICATED)
+        # The set-point forwarded to the bellows and its pressure carry the test's tag as well,
+        # bound to these topics (regulator=valve or off).
+        self._specimen_topics = (self.resolve_topic_name(topology.SPECIMEN_PRESSURE_SETPOINT),
+                                 self.resolve_topic_name(topology.SPECIMEN_PRESSURE))
         self._gate = None  # made by the first configure, with the regulator: see configure
         self.autostart()
 
@@ -101,7 +106,10 @@ class PressureControllerNode(SimLifecycleNode):
         if self._forward:
             self._gate.applied(msg.step)
             self._forwarded = msg.step
-            self._to_specimen.publish(msg)
+            out = PressureSetpoint(header=msg.header, step=msg.step,
+                                   pressure_gauge=msg.pressure_gauge)
+            self._to_specimen.publish(self._interlock.sign(
+                topology.PRESSURE_SETPOINT_TYPE, self._specimen_topics[0], out))
             return
         try:
             result = self._regulator.settle(msg.pressure_gauge)
@@ -122,7 +130,13 @@ class PressureControllerNode(SimLifecycleNode):
             self.one_shot(delay, lambda: self._publish(out))
 
     def _on_specimen_pressure(self, msg: PressureMeasurement) -> None:
-        """The bellows' pressure of the forwarded step: relayed once, kept for a repeat."""
+        """The bellows' pressure of the forwarded step: relayed once, kept for a repeat (with
+        the test's tag: anyone else's is refused)."""
+        refusal = self._interlock.check_answer(topology.PRESSURE_TYPE, self._specimen_topics[1],
+                                               msg)
+        if refusal is not None:
+            publish_refusal(self, self._limit_pub, refusal)
+            return
         if not self._forward or msg.step != self._forwarded or (
                 self._last is not None and self._last[0] == msg.step):
             return

@@ -5,15 +5,15 @@ RecordedSpecimen`), so a recorded test can be re-run with another virtual mass o
 the specimen. `airspring run --backend replay --bag BAG` extracts the table from the bag.
 """
 
-from airspring_msgs.msg import (DisplacementCommand, PressureMeasurement, PressureSetpoint,
-                                ReactionMeasurement)
+from airspring_msgs.msg import (DisplacementCommand, LimitEvent, PressureMeasurement,
+                                PressureSetpoint, ReactionMeasurement)
 from rclpy.node import Node
 
-from airspring_core import auth, topology
+from airspring_core import auth, interlock, topology
 from airspring_core.parameters import SAFETY_PARAMETERS, Param
 from airspring_core.rig.rig_model import RecordedSpecimen
 from airspring_core.step_gate import IGNORED, StepGate
-from airspring_ros import MatchReport, declare, header_stamp, qos, run_node
+from airspring_ros import MatchReport, declare, header_stamp, publish_refusal, qos, run_node
 
 PARAMETERS = (
     Param('replay_table', '', '', 'CSV with columns stroke_m, force_N, pressure_gauge_Pa'),
@@ -33,7 +33,10 @@ class ReplayRigNode(Node):
         self._specimen = RecordedSpecimen.from_csv(cfg['replay_table'])
         # Its answers carry the test's id and tag, as a rig's do; it answers only the test's
         # commands and set-points (a stranger's would get a validly tagged answer otherwise).
-        self._signer = auth.signer_from(cfg)
+        self._tags = interlock.Tags(self.get_name(), auth.signer_from(cfg),
+                                    self.resolve_topic_name, (
+                                        topology.DISPLACEMENT_COMMAND, topology.PRESSURE_SETPOINT,
+                                        topology.REACTION, topology.PRESSURE))
         self.ignored = 0
         self._strokes = {}
         self._setpoint_step = None
@@ -47,20 +50,22 @@ class ReplayRigNode(Node):
                                  self._on_command, qos(topology.STEP_QOS))
         self.create_subscription(PressureSetpoint, topology.PRESSURE_SETPOINT, self._on_setpoint,
                                  qos(topology.STEP_QOS))
+        self._limit_pub = self.create_publisher(LimitEvent, topology.LIMIT_EVENT,
+                                                qos(topology.LATCHED_QOS))
         # What its endpoints have matched, for the integrator's start (topology.MATCHED).
         self._match_report = MatchReport(self, topology.MATCH_REPORT)
 
     def _authentic(self, type_name: str, topic: str, msg) -> bool:
-        why = '' if self._signer is None else self._signer.check(
-            type_name, self.resolve_topic_name(topic), msg)
-        if why:
-            self.ignored += 1
-            self.get_logger().warn(f'{type_name.rsplit("/", 1)[-1]} for step {msg.step} '
-                                   f'ignored: {why}')
-        return not why
+        """True for a command or set-point with this test's id and tag on `topic` (or without
+        authentication); else it is refused, counted and published as a LimitEvent (REPORT:
+        the test goes on, a stranger's message gets no answer)."""
+        refusal = self._tags.refusal(type_name, topic, msg)
+        if refusal is not None:
+            publish_refusal(self, self._limit_pub, refusal)
+        return refusal is None
 
     def _on_command(self, msg: DisplacementCommand) -> None:
-        if not self._authentic('airspring_msgs/msg/DisplacementCommand',
+        if not self._authentic(topology.DISPLACEMENT_COMMAND_TYPE,
                                topology.DISPLACEMENT_COMMAND, msg):
             return
         # A repeat is answered again: the table lookup gives the same answer.
@@ -73,8 +78,8 @@ class ReplayRigNode(Node):
             self.get_logger().warn(f'step {msg.step}: {exc}')
             return
         self._strokes = {msg.step: msg.stroke}
-        out = self._signed('airspring_msgs/msg/ReactionMeasurement',
-                           ReactionMeasurement(step=msg.step, stroke=msg.stroke, force=force))
+        out = self._tags.sign(topology.REACTION_TYPE, topology.REACTION,
+                              ReactionMeasurement(step=msg.step, stroke=msg.stroke, force=force))
         out.header.stamp = header_stamp(self.get_clock())
         self._reaction.publish(out)
         if self._setpoint_step == msg.step:
@@ -83,7 +88,7 @@ class ReplayRigNode(Node):
     def _on_setpoint(self, msg: PressureSetpoint) -> None:
         # Answered with the recorded pressure at the commanded stroke, once that is known (the
         # set-point and the command of a step travel on different topics, in either order).
-        if not self._authentic('airspring_msgs/msg/PressureSetpoint', topology.PRESSURE_SETPOINT,
+        if not self._authentic(topology.PRESSURE_SETPOINT_TYPE, topology.PRESSURE_SETPOINT,
                                msg):
             return
         if self._setpoint_gate.admit(msg.step, pressure_gauge=msg.pressure_gauge) == IGNORED:
@@ -95,16 +100,10 @@ class ReplayRigNode(Node):
 
     def _answer_pressure(self, step: int) -> None:
         p = self._specimen.pressure_gauge(self._strokes[step])
-        out = self._signed('airspring_msgs/msg/PressureMeasurement',
-                           PressureMeasurement(step=step, pressure_gauge=p, settled=True))
+        out = self._tags.sign(topology.PRESSURE_TYPE, topology.PRESSURE,
+                              PressureMeasurement(step=step, pressure_gauge=p, settled=True))
         out.header.stamp = header_stamp(self.get_clock())
         self._pressure.publish(out)
-
-    def _signed(self, type_name: str, msg):
-        publisher = self._reaction if type_name.endswith('/ReactionMeasurement') else \
-            self._pressure
-        return msg if self._signer is None else self._signer.sign(type_name,
-                                                                  publisher.topic_name, msg)
 
 
 def main(args=None):

@@ -3,10 +3,12 @@
 For each DisplacementCommand of step n the actuator moves to the stroke and holds it; the held
 stroke goes to the specimen (`specimen/stroke`), whose restoring force comes back on
 `specimen/force`; the LVDT and load-cell readings are published as the ReactionMeasurement of step
-n. A repeated command for the step in progress is forwarded again (the specimen may have joined
-late); a repeated command for the last answered step is answered again, never re-applied. Every
-command is checked by the rig's own interlock (airspring_core.interlock: the test's limits, the
-step sequence, the test's tag): a refused one never moves the actuator and is published as a
+n. The stroke and the force carry the test's tag too, bound to their topics: a force from anyone
+but the test's specimen is refused like a command, and never read by the load cell. A repeated
+command for the step in progress is forwarded again (the specimen may have joined late); a
+repeated command for the last answered step is answered again, never re-applied. Every command
+is checked by the rig's own interlock (airspring_core.interlock: the test's limits, the step
+sequence, the test's tag): a refused one never moves the actuator and is published as a
 LimitEvent naming the rig. Callbacks never block: delays are one-shot timers. A lifecycle node
 (airspring_rig_sim.lifecycle): commands are taken only while it is active.
 """
@@ -33,10 +35,14 @@ class RigNode(SimLifecycleNode):
         self.ignored = 0
         # Built once, as the hardware bridge's: a trip stays latched across cleanup/configure.
         self._interlock = interlock.for_node(
-            self.get_name(), 'airspring_msgs/msg/DisplacementCommand', self.cfg,
+            self.get_name(), topology.DISPLACEMENT_COMMAND_TYPE, self.cfg,
             self.resolve_topic_name)
         if self._interlock.signer is None:
             self.get_logger().warn(interlock.UNAUTHENTICATED)
+        # The stroke to the specimen and its force carry the test's tag as well, bound to these
+        # topics: the specimen's force from a stranger never becomes the load cell's reading.
+        self._specimen_topics = (self.resolve_topic_name(topology.SPECIMEN_STROKE),
+                                 self.resolve_topic_name(topology.SPECIMEN_FORCE))
         self._gate = None  # made by the first configure, with the actuator: see configure
         self.autostart()
 
@@ -93,12 +99,19 @@ class RigNode(SimLifecycleNode):
             self.get_logger().warn(f'ignored: {self._gate.reason} [m]')
             return
         hold = self._actuator.move(msg.stroke)
-        out = DisplacementCommand(step=msg.step, time=msg.time, stroke=hold.stroke)
+        out = self._interlock.sign(
+            topology.DISPLACEMENT_COMMAND_TYPE, self._specimen_topics[0],
+            DisplacementCommand(step=msg.step, time=msg.time, stroke=hold.stroke))
         out.header.stamp = header_stamp(self.get_clock())
         self._pending = (msg.step, out, hold.move_time * self._time_scale + self._delay)
         self._to_specimen.publish(out)
 
     def _on_force(self, msg: ReactionMeasurement) -> None:
+        refusal = self._interlock.check_answer(topology.REACTION_TYPE, self._specimen_topics[1],
+                                               msg)
+        if refusal is not None:  # not the test's specimen: never read by the load cell
+            publish_refusal(self, self._limit_pub, refusal)
+            return
         if self._pending is None or msg.step != self._pending[0]:
             return  # an answer for a step already answered, or not asked
         if not math.isfinite(msg.force):
