@@ -458,6 +458,11 @@ def assert_one_line_exit_2(out, *expect):
      ('--plot x.txt: .txt is not a plot format (give one of .eps,',)),
     (('curve', '--case', 'paper-fig5-adiabatic', '--csv', '.'),
      ('--csv .: is a directory, not a file',)),
+    (('operator', 'resume', '--timeout', '0'),
+     ('--timeout must be a finite number > 0 [s], got 0.0',)),
+    (('operator', 'resume', '--auth-file', 'no-such.secret'),
+     ('auth_file no-such.secret: cannot open: No such file or directory',)),
+    (('operator', 'resume', '--namespace', 'cell 2'), ("--namespace 'cell 2' is not a ROS",)),
 ])
 def test_bad_command_lines_are_one_line_and_exit_2(tmp_path, args, expect):
     assert_one_line_exit_2(airspring(*args, cwd=tmp_path), *expect)
@@ -518,3 +523,13 @@ def test_corrupt_bags_are_one_line_and_exit_2_for_report_and_replay(tmp_path):
                 assert_one_line_exit_2(out)
             except AssertionError as exc:
                 raise AssertionError(f'{label}: {" ".join(args[:1])}: {exc}') from None
+
+
+def test_an_operator_request_with_no_integrator_is_one_line_and_exit_1(tmp_path):
+    """`airspring operator` with no test running (no integrator on the domain): one line that
+    names the service and the wait, exit 1, nothing else."""
+    out = airspring('operator', 'pause', '--namespace', 'nobody_here', '--timeout', '0.5',
+                    cwd=tmp_path)
+    assert (out.returncode, out.stdout) == (1, '')
+    assert out.stderr == ('airspring: pause_test: no integrator answers /nobody_here/pause_test '
+                          'within 0.5 s\n')

@@ -9,7 +9,6 @@ import time
 import numpy as np
 import pytest
 from airspring_msgs.msg import PressureMeasurement, ReactionMeasurement, TestStatus
-from std_srvs.srv import Trigger
 
 from airspring_integrator.bag import bag_series, read_bag
 from airspring_integrator.processes import executable
@@ -207,9 +206,20 @@ def committed_strokes(bag):
 
 
 def test_pause_and_resume_gives_the_uninterrupted_result(sim_run, tmp_path):
+    """A test paused at step 50 and resumed by `airspring operator resume` with the test's
+    secret gives the record of an uninterrupted run. Before that, a stranger's resume (no tag)
+    and one tagged for start_test are refused and the test stays paused; after it, the same
+    request as the operator's, signed before it, is refused as replayed. Each refusal is
+    counted in rejected_messages."""
+    from airspring_core import auth
+    from airspring_integrator import operator_requests as ops
+
     cwd, run, _ = sim_run
     ref_steps, ref_u = committed_strokes(cwd / run['bag'])
-    with graph(tmp_path, CASE, {'pause_at_step': 50}) as procs:
+    secret = tmp_path / 'test.secret'
+    auth.write_credentials(secret, auth.new_credentials())
+    signer = auth.Signer(auth.read_credentials(secret))
+    with graph(tmp_path, CASE, {'pause_at_step': 50, 'auth_file': str(secret)}) as procs:
         with status_probe() as (node, executor, status):
             assert spin_until(executor, lambda: any(
                 m.state == TestStatus.STATE_PAUSED for m in status), 60.0)
@@ -219,11 +229,32 @@ def test_pause_and_resume_gives_the_uninterrupted_result(sim_run, tmp_path):
             n = len(status)
             spin_until(executor, lambda: False, 1.5)
             assert all(m.step == 50 for m in status[n:])
-            client = node.create_client(Trigger, 'resume_test')
+            client = node.create_client(ops.service_type('resume_test'), 'resume_test')
             assert client.wait_for_service(timeout_sec=10.0)
-            future = client.call_async(Trigger.Request())
-            assert spin_until(executor, future.done, 10.0) and future.result().success
+
+            def call(request):
+                future = client.call_async(request)
+                assert spin_until(executor, future.done, 10.0)
+                return future.result()
+
+            for request, why in ((ops.request('resume_test', '/resume_test'),
+                                  'no test id (unauthenticated)'),
+                                 (ops.request('resume_test', '/start_test', signer), 'bad tag')):
+                answer = call(request)
+                assert (answer.success, answer.message) == (
+                    False, f'integrator: resume_test refused: {why}')
+            early = ops.request('resume_test', '/resume_test', signer)  # (signed, kept back)
+            spin_until(executor, lambda: False, 0.5)
+            assert (status[-1].state, status[-1].step, status[-1].rejected_messages) == (
+                TestStatus.STATE_PAUSED, 50, 2)
+            out = airspring('operator', 'resume', '--auth-file', str(secret), cwd=tmp_path,
+                            timeout=60)
+            assert (out.returncode, out.stdout, out.stderr) == (
+                0, 'resume_test: test is RUNNING\n', '')
+            answer = call(early)
+            assert not answer.success and answer.message.endswith('(a replayed request)')
             assert spin_until(executor, lambda: status[-1].state == TestStatus.STATE_DONE, 60.0)
+            assert status[-1].rejected_messages == 3
         assert procs['integrator'].wait(timeout=30) == 0
     steps, u = committed_strokes(tmp_path / 'bag')
     np.testing.assert_array_equal(steps, ref_steps)

@@ -175,12 +175,12 @@ def test_a_rig_restarted_during_a_pause_is_answered_only_once_the_recorder_has_i
     # recorder continued reports the answers, the test goes on, and the bag holds every step
     # once. (Without the new writer's gate, step 51 was committed at once, while the recorder
     # was stopped.)
-    from std_srvs.srv import Trigger
+    from airspring_integrator import operator_requests as ops
     with graph(tmp_path, CASE, {'delay': 0.01, 'pause_at_step': 50, 'abort_timeout': 90.0}) \
             as procs:
         with status_probe() as (node, executor, status):
             reactions, reports = watch_answers(node)
-            resume = node.create_client(Trigger, 'resume_test')
+            resume = node.create_client(ops.service_type('resume_test'), 'resume_test')
 
             def state():  # what the probe saw, and what the nodes said, for a failure's message
                 return (f'reactions since: {[r.step for r in reactions[seen:]]}; statuses '
@@ -207,7 +207,8 @@ def test_a_rig_restarted_during_a_pause_is_answered_only_once_the_recorder_has_i
             assert resume.wait_for_service(timeout_sec=10.0)
             procs['recorder'].send(signal.SIGSTOP)  # (stopped for less than the 20 s lease)
             try:
-                resume.call_async(Trigger.Request())  # (its answer is not needed: the status)
+                # (untagged: this test has no secret; its answer is not needed: the status)
+                resume.call_async(ops.request('resume_test', '/resume_test'))
                 assert spin_until(executor, lambda: any(r.step == 51 for r in reactions[seen:]),
                                   12.0), state()
                 spin_until(executor, lambda: False, 1.0)  # the integrator had it 1 s ago

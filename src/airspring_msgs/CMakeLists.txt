@@ -15,8 +15,13 @@ set(msg_files
   "msg/LimitEvent.msg"
 )
 
+set(srv_files
+  "srv/OperatorRequest.srv"
+)
+
 rosidl_generate_interfaces(${PROJECT_NAME}
   ${msg_files}
+  ${srv_files}
   DEPENDENCIES std_msgs
 )
 

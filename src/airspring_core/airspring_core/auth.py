@@ -41,6 +41,8 @@ SIGNED_FIELDS = {
     # The rig side's answers, tagged by the node that measured them (a bool as 0 or 1).
     topology.REACTION_TYPE: (('step', 'u64'), ('stroke', 'f64'), ('force', 'f64')),
     topology.PRESSURE_TYPE: (('step', 'u64'), ('pressure_gauge', 'f64'), ('settled', 'u64')),
+    # An operator's start_test or resume_test (its topic: the service's fully qualified name).
+    topology.OPERATOR_REQUEST_TYPE: (('nonce', 'u64'),),
 }
 # The tagged answers (the rest of SIGNED_FIELDS are the integrator's commands).
 MEASUREMENTS = (topology.REACTION_TYPE, topology.PRESSURE_TYPE)

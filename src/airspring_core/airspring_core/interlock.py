@@ -299,6 +299,50 @@ def tag_refusal(node: str, signer: Optional[Signer], type_name: str, topic: str,
                    rejected + 1)
 
 
+# How far an operator request's nonce (its sender's clock) may be from the integrator's clock [s]:
+# a request older than this is refused, so that one captured before a restart of the integrator
+# cannot be replayed to the new one; hosts of a test keep their clocks within it (NTP).
+OPERATOR_MAX_AGE = 60.0
+
+
+class OperatorRequests:
+    """The integrator's check of an operator's requests that let a test move (start_test,
+    resume_test: topology.AUTHORIZED_SERVICES, airspring_msgs/srv/OperatorRequest).
+
+    With the test's signer, a request is taken only with the test's id and a valid tag for the
+    service's fully qualified name, and a nonce newer than every one taken before and within
+    `max_age` of this node's clock (a captured request cannot be replayed, to this integrator or
+    to a restarted one). Without a signer every request is taken.
+    """
+
+    def __init__(self, node: str, signer: Optional[Signer], max_age: float = OPERATOR_MAX_AGE):
+        self.node = node
+        self.signer = signer
+        self.max_age = max_age
+        self.last_nonce = 0  # the nonce of the last request taken
+
+    def refusal(self, service: str, request, step: int, rejected: int,
+                now_ns: int) -> Optional[Refusal]:
+        """None when `request` to `service` (fully qualified: '/resume_test') may be acted on
+        (its nonce is then the last taken); else the refusal (ACTION_REPORT), the
+        `rejected + 1`-th of the node, at the test's `step`; `now_ns` is this node's clock."""
+        if self.signer is None:
+            return None
+        why = self.signer.check(topology.OPERATOR_REQUEST_TYPE, service, request)
+        nonce = int(request.nonce)
+        if not why and nonce <= self.last_nonce:
+            why = (f'nonce {nonce} is not newer than the last one taken, {self.last_nonce} '
+                   '(a replayed request)')
+        elif not why and abs(now_ns - nonce) > self.max_age * 1e9:
+            why = (f'its nonce is {(now_ns - nonce) / 1e9:.3g} s off this node\'s clock, more '
+                   f'than {self.max_age:g} s (an old request, or the clocks are not in sync)')
+        if not why:
+            self.last_nonce = nonce
+            return None
+        return Refusal(self.node, int(step), AUTHENTICATION, math.nan, math.nan, ACTION_REPORT,
+                       f'{self.node}: {service.rsplit("/", 1)[-1]} refused: {why}', rejected + 1)
+
+
 class Tags:
     """The tags of a node that takes no command of its own to limit (the simulated bellows, the
     replay rig): it tags what it publishes and checks the tag of what it takes, bound to its

@@ -20,6 +20,15 @@ DISPLACEMENT_COMMAND_TYPE = 'airspring_msgs/msg/DisplacementCommand'
 PRESSURE_SETPOINT_TYPE = 'airspring_msgs/msg/PressureSetpoint'
 REACTION_TYPE = 'airspring_msgs/msg/ReactionMeasurement'
 PRESSURE_TYPE = 'airspring_msgs/msg/PressureMeasurement'
+# The integrator's operator services. start_test and resume_test let a test move: they take an
+# OperatorRequest (the request's type name below), tagged under the test's secret; pause_test and
+# abort_test only halt it (std_srvs/Trigger: anyone may stop a test).
+START_TEST = 'start_test'
+PAUSE_TEST = 'pause_test'
+RESUME_TEST = 'resume_test'
+ABORT_TEST = 'abort_test'
+AUTHORIZED_SERVICES = (START_TEST, RESUME_TEST)
+OPERATOR_REQUEST_TYPE = 'airspring_msgs/srv/OperatorRequest_Request'
 STATUS = 'status'
 LIMIT_EVENT = 'limit_event'
 TEST_PARAMETERS = 'test_parameters'

@@ -215,3 +215,63 @@ def test_a_corners_interlock_takes_its_own_commands_only():
     assert signer.check(il.ANSWERS[CMD], '/fr/reaction', answer) == 'bad tag'
     with pytest.raises(ValueError, match='needs its topics'):
         il.Interlock('rig', CMD, il.Limits.from_params(PARAMS), signer)
+
+
+OPERATOR = 'airspring_msgs/srv/OperatorRequest_Request'
+NOW = 1_797_000_000_000_000_000  # [ns] the integrator's clock in these cases
+
+
+def request(nonce, signer=None, service='/resume_test'):
+    req = SimpleNamespace(test_id='', nonce=nonce, tag=[0] * 32)
+    return signer.sign(OPERATOR, service, req) if signer else req
+
+
+def test_an_operator_request_is_taken_once_fresh_and_tagged_for_its_service():
+    signer = auth.Signer(auth.new_credentials())
+    gate = il.OperatorRequests('integrator', signer)
+    first = request(NOW - 2_000_000_000, signer)  # sent 2 s ago by a host's clock
+    assert gate.refusal('/resume_test', first, 50, 0, NOW) is None
+    assert gate.last_nonce == NOW - 2_000_000_000
+
+    def reason(req, service='/resume_test', rejected=0):
+        r = gate.refusal(service, req, 50, rejected, NOW)
+        assert (r.node, r.step, r.limit, r.action) == ('integrator', 50, il.AUTHENTICATION,
+                                                       il.ACTION_REPORT)
+        assert math.isnan(r.value) and r.rejected_messages == rejected + 1
+        return r.reason
+
+    # The same request again (captured and replayed), and an older one signed before it.
+    assert reason(first, rejected=3) == (
+        f'integrator: resume_test refused: nonce {NOW - 2_000_000_000} is not newer than the '
+        f'last one taken, {NOW - 2_000_000_000} (a replayed request)')
+    assert 'a replayed request' in reason(request(NOW - 3_000_000_000, signer))
+    # Untagged, forged, another test's, and one tagged for start_test.
+    assert reason(request(NOW)) == ('integrator: resume_test refused: no test id '
+                                    '(unauthenticated)')
+    forged = request(NOW, signer)
+    forged.tag = [7] * 32
+    assert reason(forged) == 'integrator: resume_test refused: bad tag'
+    other = auth.Signer(auth.new_credentials())
+    assert 'refused: ' in reason(request(NOW, other))
+    assert reason(request(NOW, signer, '/start_test')) == \
+        'integrator: resume_test refused: bad tag'
+    # A nonce 61 s behind or ahead of this clock: an old request (to a restarted integrator,
+    # which has taken none yet), or clocks out of sync.
+    restarted = il.OperatorRequests('integrator', signer)
+    assert restarted.refusal('/resume_test', request(NOW - 61_000_000_000, signer), 50, 0,
+                             NOW).reason == (
+        "integrator: resume_test refused: its nonce is 61 s off this node's clock, more than "
+        "60 s (an old request, or the clocks are not in sync)")
+    assert 'is -61 s off' in reason(request(NOW + 61_000_000_000, signer))
+    assert restarted.last_nonce == 0
+    assert gate.last_nonce == NOW - 2_000_000_000  # (nothing refused was taken)
+    # A fresh one is taken; so is the next, on start_test.
+    assert gate.refusal('/resume_test', request(NOW - 1, signer), 50, 0, NOW) is None
+    assert gate.refusal('/start_test', request(NOW, signer, '/start_test'), 50, 0, NOW) is None
+    assert gate.last_nonce == NOW
+
+
+def test_without_the_secret_every_operator_request_is_taken():
+    gate = il.OperatorRequests('integrator', None)
+    for nonce in (5, 5, 0):
+        assert gate.refusal('/resume_test', request(nonce), 0, 0, NOW) is None

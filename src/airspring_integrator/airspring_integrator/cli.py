@@ -33,6 +33,7 @@ try:  # noqa: E402 (after the signal handler on purpose)
     import math
     import os
     import pathlib
+    import re
     import warnings
 
     import numpy as np
@@ -401,6 +402,41 @@ def cmd_replay(args) -> int:
     return replay.with_live_view(live, lambda: replay.main(argv))
 
 
+def cmd_operator(args) -> int:
+    """Call the integrator's start_test, pause_test, resume_test or abort_test (with the test's
+    secret, start and resume are tagged: operator_requests); its answer on stdout, exit 0, or a
+    refusal on stderr, exit 1."""
+    from airspring_core import auth
+    from airspring_integrator import operator_requests
+
+    if not args.timeout > 0 or not math.isfinite(args.timeout):
+        raise UsageError(f'--timeout must be a finite number > 0 [s], got {args.timeout}')
+    if args.namespace and not re.fullmatch(r'/?[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*',
+                                           args.namespace):
+        raise UsageError(f'--namespace {args.namespace!r} is not a ROS namespace (names of '
+                         'letters, digits and _, each from a letter, joined by /)')
+    signer = auth.signer_from({auth.PARAMETER: args.auth_file or ''})
+    import rclpy
+
+    rclpy.init()
+    try:
+        node = rclpy.create_node('operator', namespace=args.namespace or '')
+        name = operator_requests.SERVICES[args.action]
+        try:
+            ok, message = operator_requests.call(node, name, signer, args.timeout)
+        except TimeoutError as exc:
+            ok, message = False, str(exc)
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    if not ok:
+        print(f'airspring: {name}: {message}', file=sys.stderr)
+        return EXIT_FAILED
+    print(f'{name}: {message}')
+    return 0
+
+
 def _live(args):
     """(host, port) of `--live [PORT]` and `--live-host`, or None."""
     if args.live is None:
@@ -600,6 +636,21 @@ def build_parser() -> argparse.ArgumentParser:
                 argv += [opt, v]
         sys.stdout.flush()
         os.execv(exe, argv)
+
+    p = sub.add_parser('operator', help='start, pause, resume or abort a running test (the '
+                       'integrator\'s services; start and resume need the test\'s secret)')
+    from airspring_integrator.operator_requests import SERVICES as OPERATOR_ACTIONS
+    p.add_argument('action', choices=sorted(OPERATOR_ACTIONS),
+                   help='start and resume let the test move: with the test\'s secret they are '
+                   'tagged, and the integrator refuses them untagged; pause and abort only halt '
+                   'it, and anyone on the ROS domain may send them')
+    p.add_argument('--auth-file', metavar='FILE', help='the test\'s secret: test.secret in the '
+                   'run directory of `airspring run` (needed for start and resume)')
+    p.add_argument('--namespace', metavar='NS', help='the integrator\'s namespace (default: '
+                   'none)')
+    p.add_argument('--timeout', type=float, default=10.0, metavar='S',
+                   help='how long to wait for the integrator [s] (default 10)')
+    p.set_defaults(func=cmd_operator)
 
     p = sub.add_parser('device-sim', help='Modbus TCP simulator of the test machine and the '
                        'pressure regulator (the bellows physics of the case behind it)')

@@ -5,9 +5,12 @@ runs the lockstep loop of `loop.PseudoDynamicLoop` and publishes what it decides
 displacement command and the gas-law pressure set-point, then, once the reaction and the pressure
 of that step are in, the status. With k specimens (a vehicle's corners) it publishes each specimen's command and
 set-point on the specimen's topics (`fl/displacement_command`, ..., topology.specimen_topic) and
-commits step n once every specimen's reaction and pressure of step n is in. Services start_test, pause_test, resume_test and abort_test
-(std_srvs/Trigger). A watchdog timer holds the test (re-sending the awaited command) when no
-measurement arrives in `step_timeout` (re-sending to the specimens that have not answered)
+commits step n once every specimen's reaction and pressure of step n is in. Services start_test
+and resume_test (airspring_msgs/srv/OperatorRequest: with the test's secret, taken only with the
+test's id, a fresh nonce and a valid tag, interlock.OperatorRequests), pause_test and abort_test
+(std_srvs/Trigger: anyone may halt a test). A watchdog timer holds the test (re-sending the
+awaited command) when no measurement arrives in `step_timeout` (re-sending to the specimens that
+have not answered)
 and aborts after `abort_timeout`; in such a hold an answer is accepted only once the recorder has
 recorded that very message (`recorder/receipts`, airspring_core.receipts), so that a restarted
 node's answers are all in the bag; so it is after a new writer appears on an answer topic while
@@ -25,6 +28,7 @@ from airspring_msgs.msg import (DisplacementCommand, LimitEvent, PressureMeasure
                                 PressureSetpoint, ReactionMeasurement, TestStatus)
 from rclpy.duration import Duration
 from rclpy.node import Node
+from airspring_msgs.srv import OperatorRequest
 from std_msgs.msg import Int64, String
 from std_srvs.srv import Trigger
 
@@ -155,10 +159,13 @@ class IntegratorNode(Node):
                                  qos(topology.LATCHED_QOS))
         self.create_subscription(String, topology.RECORDER_RECEIPTS, self._on_receipts,
                                  qos(topology.PARAMETERS_QOS))
-        self.create_service(Trigger, 'start_test', self._srv_start)
-        self.create_service(Trigger, 'pause_test', self._srv_pause)
-        self.create_service(Trigger, 'resume_test', self._srv_resume)
-        self.create_service(Trigger, 'abort_test', self._srv_abort)
+        self._operator = interlock.OperatorRequests(self.get_name(), self._signer)
+        self._start_srv = self.create_service(OperatorRequest, topology.START_TEST,
+                                              self._srv_start)
+        self.create_service(Trigger, topology.PAUSE_TEST, self._srv_pause)
+        self._resume_srv = self.create_service(OperatorRequest, topology.RESUME_TEST,
+                                               self._srv_resume)
+        self.create_service(Trigger, topology.ABORT_TEST, self._srv_abort)
         # The other nodes' abort requests (not STATUS: each status of this node would come back)
         self.create_subscription(TestStatus, topology.ABORT_REQUEST, self._on_abort_request,
                                  qos(topology.LATCHED_QOS))
@@ -200,10 +207,14 @@ class IntegratorNode(Node):
                                            self._rejected.get(name, 0))
         if refusal is None:
             return False
-        self._rejected[name] = refusal.rejected_messages
+        self._report(refusal)
+        return True
+
+    def _report(self, refusal) -> None:
+        """A message or request of this node's refused: counted, published, in the status."""
+        self._rejected[self.get_name()] = refusal.rejected_messages
         publish_refusal(self, self._limit_pub, refusal)
         self._publish_status()
-        return True
 
     def _offer(self, topic: str, msg, deliver) -> None:
         """An answer on a gated topic (since a watchdog hold, or a new writer seen while the
@@ -563,14 +574,29 @@ class IntegratorNode(Node):
         response.message = f'test is {loop.STATE_NAMES[self.loop.state]}'
         return response
 
+    def _authorized(self, service, request, response, action):
+        """`_service` of an OperatorRequest that the test's credentials allow; else refused
+        (response.success False, its reason), counted in rejected_messages and reported as a
+        LimitEvent (REPORT), and nothing is done."""
+        name = self.get_name()
+        last = self.loop.last
+        refusal = self._operator.refusal(service.service_name, request,
+                                         0 if last is None else last.step,
+                                         self._rejected.get(name, 0), time.time_ns())
+        if refusal is None:
+            return self._service(response, action)
+        self._report(refusal)
+        response.success, response.message = False, refusal.reason
+        return response
+
     def _srv_start(self, request, response):
-        return self._service(response, self.loop.start)
+        return self._authorized(self._start_srv, request, response, self.loop.start)
 
     def _srv_pause(self, request, response):
         return self._service(response, self.loop.pause)
 
     def _srv_resume(self, request, response):
-        return self._service(response, self.loop.resume)
+        return self._authorized(self._resume_srv, request, response, self.loop.resume)
 
     def _srv_abort(self, request, response):
         return self._service(response, lambda: self.loop.abort('aborted by operator'))

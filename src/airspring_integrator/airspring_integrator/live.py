@@ -8,7 +8,8 @@ installed. A process of its own keeps the WebSocket server's threads and the ser
 `airspring run`'s monitor loop, and a crash of the view never stops the test.
 
 With the test's secret (`auth_file`), it offers `pause_test`, `resume_test` and `abort_test` as
-Foxglove services that call the integrator's std_srvs/Trigger services of the same names. A
+Foxglove services that call the integrator's services of the same names (airspring_integrator.
+operator_requests: a resume is tagged under the secret, as the integrator requires). A
 request must carry the test's live token ({"token": "..."}; see auth.live_token); any other
 request is refused with an error and calls nothing. Because it can pause or abort a test, the
 server binds to 127.0.0.1 unless `live_host` says otherwise.
@@ -29,7 +30,7 @@ TOPICS = topology.NODES['live'].subscribes
 SERVICES = ('pause_test', 'resume_test', 'abort_test')
 DEFAULT_PORT = 8765
 DEFAULT_HOST = '127.0.0.1'
-CALL_TIMEOUT = 5.0  # s, for the integrator's Trigger service
+CALL_TIMEOUT = 5.0  # s, for the integrator's services
 
 _JSON_TYPES = {'boolean': 'boolean', 'float': 'number', 'double': 'number', 'string': 'string',
                'char': 'integer', 'octet': 'integer'}
@@ -92,15 +93,19 @@ def _value(v):
 class LiveView:
     """The rclpy node and the Foxglove server of one test's live view."""
 
-    def __init__(self, node, host: str, port: int, token: Optional[str]):
+    def __init__(self, node, host: str, port: int, token: Optional[str], signer=None):
+        """:param signer: the test's signer (auth.Signer), for the requests that let the test
+            move (resume_test); with `token`"""
         import foxglove
         from std_srvs.srv import Trigger
 
+        from airspring_integrator import operator_requests
         from airspring_ros import MatchReport, qos
 
         self.node = node
         self._token = token
-        self._trigger = Trigger
+        self._signer = signer
+        self._requests = operator_requests
         self.channels = {}
         self.sent = 0
         for topic in TOPICS:
@@ -118,7 +123,8 @@ class LiveView:
         services = []
         capabilities = []
         if token is not None:
-            self._clients = {name: node.create_client(Trigger, name) for name in SERVICES}
+            self._clients = {name: node.create_client(operator_requests.service_type(name),
+                                                      name) for name in SERVICES}
             request = foxglove.MessageSchema(encoding='json', schema=foxglove.Schema(
                 name='airspring/LiveTriggerRequest', encoding='jsonschema',
                 data=json.dumps({'type': 'object', 'properties': {'token': {'type': 'string'}},
@@ -159,7 +165,8 @@ class LiveView:
             client = self._clients[name]
             if not client.wait_for_service(timeout_sec=CALL_TIMEOUT):
                 raise RuntimeError(f'{name}: the integrator does not answer')
-            future = client.call_async(self._trigger.Request())
+            future = client.call_async(self._requests.request(name, client.service_name,
+                                                              self._signer))
             deadline = time.monotonic() + CALL_TIMEOUT
             while not future.done() and time.monotonic() < deadline:
                 time.sleep(0.01)  # the executor thread completes it
@@ -268,8 +275,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ready_file = node.declare_parameter('live_ready_file', '').value
     view = None
     try:
-        token = auth.live_token(auth.read_credentials(auth_file)) if auth_file else None
-        view = LiveView(node, host, port, token)
+        credentials = auth.read_credentials(auth_file) if auth_file else None
+        token = auth.live_token(credentials) if credentials else None
+        view = LiveView(node, host, port, token,
+                        auth.Signer(credentials) if credentials else None)
         node.get_logger().info(f'live view on {url(host, view.server.port)} ({len(TOPICS)} '
                                f'channels, services {"on" if token else "off"})')
         if ready_file:

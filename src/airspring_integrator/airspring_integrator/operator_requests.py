@@ -1,0 +1,69 @@
+"""An operator's requests to the integrator: start, pause, resume and abort a test.
+
+`start_test` and `resume_test` let a test move, so with the test's secret the integrator takes
+them only as an airspring_msgs/srv/OperatorRequest with the test's id, a fresh nonce and a tag
+(airspring_core.interlock.OperatorRequests). `pause_test` and `abort_test` only halt it: they are
+std_srvs/Trigger, which anyone on the domain may call, as anyone in a lab may press a stop.
+
+`call` is the one client of them: `airspring operator ACTION` and the live view's buttons use it.
+"""
+
+import time
+from typing import Optional, Tuple
+
+from airspring_core import topology
+
+# What each action calls: the integrator's service.
+SERVICES = {'start': topology.START_TEST, 'pause': topology.PAUSE_TEST,
+            'resume': topology.RESUME_TEST, 'abort': topology.ABORT_TEST}
+
+
+def service_type(name: str):
+    """The service type of the integrator's service `name` (a topology name)."""
+    if name in topology.AUTHORIZED_SERVICES:
+        from airspring_msgs.srv import OperatorRequest
+        return OperatorRequest
+    from std_srvs.srv import Trigger
+    return Trigger
+
+
+def request(name: str, resolved: str, signer=None, nonce: Optional[int] = None):
+    """The request for service `name`, resolved as `resolved` ('/resume_test'): for an
+    authorized one, with the test's id, a nonce (this host's clock [ns], unless given) and the
+    tag under `signer`'s secret (none without a signer: only an integrator without the secret
+    takes it)."""
+    cls = service_type(name)
+    req = cls.Request()
+    if name in topology.AUTHORIZED_SERVICES:
+        req.nonce = time.time_ns() if nonce is None else nonce
+        if signer is not None:
+            signer.sign(topology.OPERATOR_REQUEST_TYPE, resolved, req)
+    return req
+
+
+def call(node, name: str, signer=None, timeout: float = 10.0,
+         spin=None) -> Tuple[bool, str]:
+    """Call the integrator's service `name` from `node`: (success, its message). Raises
+    TimeoutError naming the service when no integrator answers within `timeout` [s].
+
+    :param spin: a callable(future, timeout) that completes the future (the caller's
+        executor); None spins `node` itself (rclpy.spin_until_future_complete)
+    """
+    import rclpy
+
+    client = node.create_client(service_type(name), name)
+    try:
+        resolved = client.service_name
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise TimeoutError(f'no integrator answers {resolved} within {timeout:g} s')
+        future = client.call_async(request(name, resolved, signer))
+        if spin is None:
+            rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+        else:
+            spin(future, timeout)
+        if not future.done():
+            raise TimeoutError(f'{resolved}: no answer within {timeout:g} s')
+        result = future.result()
+        return bool(result.success), result.message
+    finally:
+        node.destroy_client(client)
