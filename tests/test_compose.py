@@ -107,7 +107,7 @@ def test_a_strangers_commands_reach_nothing_in_the_composed_process(tmp_path):
     # of its set-points and of its answers (the recorder): the composed nodes are none of them
     # (the integrator takes its answers from the nodes beside it, in-process, and the rig its
     # specimen's force).
-    stranger = start_stranger('50', '2', '1', '1')
+    stranger = start_stranger('50', '2', '1', '1', '1')
     try:
         # 20 ms per reaction: long enough for the stranger to join mid-run.
         summary = _run(tmp_path, 'bag', True, {'delay': 0.02, 'duration': 0.2},

@@ -502,13 +502,27 @@ def _publisher(node, ex, cls, topic):
     return pub
 
 
-def _watch(node, topics):
-    """Lists of what the probe hears on each (message type, topic) of `topics`."""
+def _watch(node, *topics):
+    """Lists of what the probe hears on each (message type, topic) of `topics` (step QoS), and
+    on the LimitEvents."""
     heard = {}
-    for cls, topic, q in topics:
+    for cls, topic, q in (*((c, t, topology.STEP_QOS) for c, t in topics),
+                          (LimitEvent, topology.LIMIT_EVENT, topology.LATCHED_QOS)):
         heard[topic] = []
         node.create_subscription(cls, topic, heard[topic].append, qos(q))
     return heard
+
+
+def _forwarded(node, ex, heard, send, forwarded, answer_type, answer_topic):
+    """`send()` (a signed command or set-point to the node) until the node forwards it on
+    `forwarded`; then a publisher of answers on `answer_topic`, once the node reads it."""
+    for _ in range(30):  # until the node's writer to the specimen has matched this probe
+        send()
+        if spin_until(ex, lambda: heard[forwarded], 2.0):
+            break
+    answer = node.create_publisher(answer_type, answer_topic, qos(topology.STEP_QOS))
+    assert spin_until(ex, lambda: answer.get_subscription_count() >= 1, 30.0), answer_topic
+    return heard[forwarded][0], answer
 
 
 def test_the_sim_rig_reads_only_its_specimens_tagged_force(tmp_path, secret):
@@ -521,19 +535,13 @@ def test_the_sim_rig_reads_only_its_specimens_tagged_force(tmp_path, secret):
     procs = start_nodes(tmp_path, path, (('airspring_rig_sim', 'rig'),))
     try:
         with ros_node('specimen') as (node, ex):
-            heard = _watch(node, ((DisplacementCommand, topology.SPECIMEN_STROKE,
-                                   topology.STEP_QOS),
-                                  (ReactionMeasurement, topology.REACTION, topology.STEP_QOS),
-                                  (LimitEvent, topology.LIMIT_EVENT, topology.LATCHED_QOS)))
-            force = node.create_publisher(ReactionMeasurement, topology.SPECIMEN_FORCE,
-                                          qos(topology.STEP_QOS))
+            heard = _watch(node, (DisplacementCommand, topology.SPECIMEN_STROKE),
+                           (ReactionMeasurement, topology.REACTION))
             cmd = _publisher(node, ex, DisplacementCommand, topology.DISPLACEMENT_COMMAND)
-            for _ in range(30):  # until the rig's writer to the specimen has matched
-                cmd.publish(command(signer, 0, 0.004))
-                if spin_until(ex, lambda: heard[topology.SPECIMEN_STROKE], 2.0):
-                    break
-            assert spin_until(ex, lambda: force.get_subscription_count() >= 1, 30.0)
-            stroke = heard[topology.SPECIMEN_STROKE][0]
+            stroke, force = _forwarded(node, ex, heard,
+                                       lambda: cmd.publish(command(signer, 0, 0.004)),
+                                       topology.SPECIMEN_STROKE, ReactionMeasurement,
+                                       topology.SPECIMEN_FORCE)
             force.publish(ReactionMeasurement(step=0, stroke=stroke.stroke, force=4.0e4,
                                               test_id=signer.test_id, tag=[7] * 32))
             force.publish(signer.sign(REACTION, '/reaction', ReactionMeasurement(
@@ -564,18 +572,13 @@ def test_the_sim_pressure_controller_relays_only_its_bellows_tagged_pressure(tmp
                         extra=('-p', 'specimen_gas:=state', '-p', 'regulator:=valve'))
     try:
         with ros_node('bellows') as (node, ex):
-            heard = _watch(node, ((PressureSetpoint, topology.SPECIMEN_PRESSURE_SETPOINT,
-                                   topology.STEP_QOS),
-                                  (PressureMeasurement, topology.PRESSURE, topology.STEP_QOS),
-                                  (LimitEvent, topology.LIMIT_EVENT, topology.LATCHED_QOS)))
-            answer = node.create_publisher(PressureMeasurement, topology.SPECIMEN_PRESSURE,
-                                           qos(topology.STEP_QOS))
+            heard = _watch(node, (PressureSetpoint, topology.SPECIMEN_PRESSURE_SETPOINT),
+                           (PressureMeasurement, topology.PRESSURE))
             sp = _publisher(node, ex, PressureSetpoint, topology.PRESSURE_SETPOINT)
-            for _ in range(30):
-                sp.publish(setpoint(signer, 0, 2.1e5))
-                if spin_until(ex, lambda: heard[topology.SPECIMEN_PRESSURE_SETPOINT], 2.0):
-                    break
-            assert spin_until(ex, lambda: answer.get_subscription_count() >= 1, 30.0)
+            forwarded, answer = _forwarded(node, ex, heard,
+                                           lambda: sp.publish(setpoint(signer, 0, 2.1e5)),
+                                           topology.SPECIMEN_PRESSURE_SETPOINT,
+                                           PressureMeasurement, topology.SPECIMEN_PRESSURE)
             answer.publish(PressureMeasurement(step=0, pressure_gauge=9.0e5, settled=True,
                                                test_id=signer.test_id, tag=[7] * 32))
             answer.publish(signer.sign(PRESSURE, '/specimen/pressure', PressureMeasurement(
@@ -584,7 +587,6 @@ def test_the_sim_pressure_controller_relays_only_its_bellows_tagged_pressure(tmp
                               and heard[topology.LIMIT_EVENT], 30.0), heard
     finally:
         stop_nodes(procs)
-    forwarded = heard[topology.SPECIMEN_PRESSURE_SETPOINT][0]
     assert (forwarded.step, forwarded.pressure_gauge) == (0, 2.1e5)
     assert signer.check(SP, '/specimen/pressure_setpoint', forwarded) == ''
     assert [(m.step, m.pressure_gauge) for m in heard[topology.PRESSURE]] == [(0, 2.1e5)]
@@ -606,16 +608,14 @@ def test_the_sim_bellows_takes_only_the_tests_stroke_and_pressure(tmp_path, secr
     procs = start_nodes(tmp_path, path, (('airspring_rig_sim', 'bellows'),))
     try:
         with ros_node('rig') as (node, ex):
-            heard = _watch(node, ((ReactionMeasurement, topology.SPECIMEN_FORCE,
-                                   topology.STEP_QOS),
-                                  (LimitEvent, topology.LIMIT_EVENT, topology.LATCHED_QOS)))
+            heard = _watch(node, (ReactionMeasurement, topology.SPECIMEN_FORCE))
             stroke = node.create_publisher(DisplacementCommand, topology.SPECIMEN_STROKE,
                                            qos(topology.STEP_QOS))
             pressure = node.create_publisher(PressureMeasurement, topology.PRESSURE,
                                              qos(topology.STEP_QOS))
             assert spin_until(ex, lambda: stroke.get_subscription_count() >= 1
                               and pressure.get_subscription_count() >= 1
-                              and node.count_subscribers(topology.LIMIT_EVENT) >= 1
+                              and node.count_publishers(topology.LIMIT_EVENT) >= 1
                               and node.count_publishers(topology.SPECIMEN_FORCE) >= 1, 60.0)
             for _ in range(30):  # until the bellows' writers have matched this probe
                 stroke.publish(DisplacementCommand(step=0, stroke=0.05))

@@ -1,6 +1,6 @@
 """A stranger on a test's ROS domain: publishes commands that are not the integrator's.
 
-    stranger.py AFTER_STEP [COMMAND_READERS SETPOINT_READERS [ANSWER_READERS]]
+    stranger.py AFTER_STEP [COMMAND_READERS SETPOINT_READERS [ANSWER_READERS [PRESSURE_READERS]]]
 
 Waits until the test's status reports step AFTER_STEP or later (and its rig, pressure controller
 and recorder are matched: COMMAND_READERS readers of its commands, default 3 = rig, recorder and
@@ -17,7 +17,8 @@ publishes, once each:
   6. a specimen force (`specimen/force`, the simulated bellows' answer to the rig) for that step
      at 40 kN, the test's id and a forged tag.
 It waits until ANSWER_READERS (default 2: the integrator and the recorder; the rig and the
-recorder of the specimen's force) read the answer topics, and until every reader has acknowledged them and prints one JSON line of what it sent. The
+recorder of the specimen's force) read the answer topics, and PRESSURE_READERS (default 3: the
+integrator, the recorder and the bellows, which takes the controller's pressure) the pressure, and until every reader has acknowledged them and prints one JSON line of what it sent. The
 ROS domain comes from the environment (ROS_DOMAIN_ID).
 
 Its first line, once its node and endpoints exist, is {"ready": true}: the test starts its run only
@@ -44,6 +45,7 @@ def main():
     after = int(sys.argv[1])
     cmd_readers, sp_readers = (int(a) for a in (sys.argv[2:4] or (3, 2)))
     answer_readers = int(sys.argv[4]) if len(sys.argv) > 4 else 2
+    pressure_readers = int(sys.argv[5]) if len(sys.argv) > 5 else 3
     rclpy.init()
     node = rclpy.create_node('stranger')
     seen = {'status': None, 'test_id': ''}
@@ -78,7 +80,7 @@ def main():
                 and seen['test_id'] and cmd_pub.get_subscription_count() >= cmd_readers
                 and sp_pub.get_subscription_count() >= sp_readers
                 and reaction_pub.get_subscription_count() >= answer_readers
-                and pressure_pub.get_subscription_count() >= answer_readers
+                and pressure_pub.get_subscription_count() >= pressure_readers
                 and force_pub.get_subscription_count() >= answer_readers):
             break
         ended = s is not None and s.state in (TestStatus.STATE_DONE, TestStatus.STATE_ABORTED)
@@ -93,7 +95,7 @@ def main():
                 'answer_readers': [reaction_pub.get_subscription_count(),
                                    pressure_pub.get_subscription_count(),
                                    force_pub.get_subscription_count()],
-                'wanted_answers': answer_readers,
+                'wanted_answers': [answer_readers, pressure_readers, answer_readers],
                 'after_step': after}), flush=True)
             return 1
     step = int(seen['status'].step)

@@ -312,7 +312,9 @@ class OperatorRequests:
     With the test's signer, a request is taken only with the test's id and a valid tag for the
     service's fully qualified name, and a nonce newer than every one taken before and within
     `max_age` of this node's clock (a captured request cannot be replayed, to this integrator or
-    to a restarted one). Without a signer every request is taken.
+    to a restarted one). A validly tagged request refused because its nonce is ahead of that
+    window is remembered: it is refused again when this clock comes to it (the operator was told
+    it was refused). Without a signer every request is taken.
     """
 
     def __init__(self, node: str, signer: Optional[Signer], max_age: float = OPERATOR_MAX_AGE):
@@ -320,6 +322,7 @@ class OperatorRequests:
         self.signer = signer
         self.max_age = max_age
         self.last_nonce = 0  # the nonce of the last request taken
+        self.ahead = set()  # nonces of tagged requests refused as ahead of the window
 
     def refusal(self, service: str, request, step: int, rejected: int,
                 now_ns: int) -> Optional[Refusal]:
@@ -333,9 +336,13 @@ class OperatorRequests:
         if not why and nonce <= self.last_nonce:
             why = (f'nonce {nonce} is not newer than the last one taken, {self.last_nonce} '
                    '(a replayed request)')
+        elif not why and nonce in self.ahead:
+            why = f'nonce {nonce} was refused before (a replayed request)'
         elif not why and abs(now_ns - nonce) > self.max_age * 1e9:
             why = (f'its nonce is {(now_ns - nonce) / 1e9:.3g} s off this node\'s clock, more '
                    f'than {self.max_age:g} s (an old request, or the clocks are not in sync)')
+            if nonce > now_ns:
+                self.ahead = {n for n in self.ahead if n > now_ns} | {nonce}
         if not why:
             self.last_nonce = nonce
             return None

@@ -262,13 +262,21 @@ def test_an_operator_request_is_taken_once_fresh_and_tagged_for_its_service():
                              NOW).reason == (
         "integrator: resume_test refused: its nonce is 61 s off this node's clock, more than "
         "60 s (an old request, or the clocks are not in sync)")
-    assert 'is -61 s off' in reason(request(NOW + 61_000_000_000, signer))
+    ahead = request(NOW + 61_000_000_000, signer)
+    assert 'is -61 s off' in reason(ahead)
     assert restarted.last_nonce == 0
     assert gate.last_nonce == NOW - 2_000_000_000  # (nothing refused was taken)
     # A fresh one is taken; so is the next, on start_test.
     assert gate.refusal('/resume_test', request(NOW - 1, signer), 50, 0, NOW) is None
     assert gate.refusal('/start_test', request(NOW, signer, '/start_test'), 50, 0, NOW) is None
     assert gate.last_nonce == NOW
+    # The one refused as 61 s ahead is refused again once this clock has come to it (a copy
+    # that a stranger kept is worth nothing); others are taken then.
+    later = NOW + 61_000_000_000
+    r = gate.refusal('/resume_test', ahead, 50, 0, later)
+    assert r.reason == (f'integrator: resume_test refused: nonce {later} was refused before '
+                        '(a replayed request)')
+    assert gate.refusal('/resume_test', request(later - 5, signer), 50, 0, later) is None
 
 
 def test_without_the_secret_every_operator_request_is_taken():

@@ -5,7 +5,8 @@ them only as an airspring_msgs/srv/OperatorRequest with the test's id, a fresh n
 (airspring_core.interlock.OperatorRequests). `pause_test` and `abort_test` only halt it: they are
 std_srvs/Trigger, which anyone on the domain may call, as anyone in a lab may press a stop.
 
-`call` is the one client of them: `airspring operator ACTION` and the live view's buttons use it.
+`request` makes every request to them, and `call` sends one: `airspring operator ACTION` calls
+`call`; the live view's buttons send `request`'s through clients of their own (`service_type`).
 """
 
 import time
