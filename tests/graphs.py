@@ -22,14 +22,15 @@ def log_tails(tmp: pathlib.Path, lines: int = 8) -> str:
 
 @contextlib.contextmanager
 def graph(tmp: pathlib.Path, case: str, sets=None, integrator=True, wait_for=('probe',),
-          before_integrator=None):
+          before_integrator=None, node_args=None):
     """Recorder, sim rig nodes and (optionally) the integrator; yields a dict of processes.
 
     The parameters are written to tmp/case.yaml; the bag goes to tmp/bag. The integrator also
     waits for the nodes named in `wait_for` (the test's own probe node) before it starts.
     `before_integrator(procs)` runs once the other nodes are started and before the integrator
     is (e.g. until the probe's subscriptions have matched the rig's publishers: the integrator
-    sees the probe's node, not what the probe has matched).
+    sees the probe's node, not what the probe has matched). `node_args` maps a sim node's
+    executable to ROS arguments of its own, after the parameter file.
     """
     params = config.test_parameters(case, extra=sets or {})
     case_file = tmp / 'case.yaml'
@@ -47,7 +48,7 @@ def graph(tmp: pathlib.Path, case: str, sets=None, integrator=True, wait_for=('p
     try:
         start('airspring_integrator', 'recorder', '-p', f'bag:={tmp / "bag"}')
         for pkg, exe in SIM_NODES:
-            start(pkg, exe)
+            start(pkg, exe, *(node_args or {}).get(exe, ()))
         if before_integrator is not None:
             before_integrator(procs)
         if integrator:

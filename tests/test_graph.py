@@ -14,7 +14,7 @@ from airspring_integrator.bag import bag_series, read_bag
 from airspring_integrator.processes import executable
 from airspring_core import topology
 from airspring_ros import qos
-from graphs import graph
+from graphs import SIM_NODES, graph
 from rostest import spin_until, status_probe
 
 CASE = 'paper-step-10kN'
@@ -259,6 +259,36 @@ def test_pause_and_resume_gives_the_uninterrupted_result(sim_run, tmp_path):
     steps, u = committed_strokes(tmp_path / 'bag')
     np.testing.assert_array_equal(steps, ref_steps)
     np.testing.assert_array_equal(u, ref_u)
+
+
+def test_a_hold_names_the_answers_refused_when_the_rig_side_lacks_the_secret(tmp_path):
+    """The integrator and the recorder have the test's secret; the sim rig, bellows and pressure
+    controller were started without it (`auth_file` empty): they obey the commands and answer
+    untagged, and the integrator refuses every answer. Its watchdog holds at step 0 and aborts
+    after `abort_timeout`; the hold and the abort name the refused answer, where they said only
+    "no measurement for step 0"."""
+    from airspring_core import auth
+
+    secret = tmp_path / 'test.secret'
+    auth.write_credentials(secret, auth.new_credentials())
+    without = ('-p', "auth_file:=''")
+    with graph(tmp_path, CASE, {'auth_file': str(secret), 'step_timeout': 0.5,
+                                'abort_timeout': 4.0},
+               node_args={exe: without for _, exe in SIM_NODES}) as procs:
+        with status_probe() as (node, executor, status):
+            assert spin_until(executor, lambda: status and status[-1].state
+                              == TestStatus.STATE_ABORTED, 60.0), [m.reason for m in status]
+            holding = [m.reason for m in status if m.state == TestStatus.STATE_HOLDING]
+            final = status[-1]
+        assert procs['integrator'].wait(timeout=30) == 1
+    assert 'no auth_file' in (tmp_path / 'rig.log').read_text()
+    refused = ' (the last one refused: integrator: '
+    assert holding and holding[0].startswith('watchdog: no measurement for step 0' + refused)
+    assert holding[0].endswith(' for step 0 refused: no test id (unauthenticated)) in '
+                               f'{holding[0].rsplit(" in ", 1)[1]}')
+    assert 'Measurement for step 0 refused: no test id' in holding[0]
+    assert final.reason.startswith('watchdog: no measurement for step 0' + refused)
+    assert final.step == 0 and final.rejected_messages >= 2
 
 
 def test_stale_duplicate_and_nan_messages_are_ignored_and_counted(tmp_path):

@@ -79,6 +79,9 @@ class IntegratorNode(Node):
         self._specimens = self.loop.specimens
         self._signer = auth.signer_from(params)
         self._rejected = {}  # node -> messages it refused (its latest LimitEvent; this one's)
+        # step -> the reason of the last message of that step refused by a node (this one's
+        # answers, or a rig side's commands): the watchdog's hold names it
+        self._refusals = {}
         if params['resume_from']:
             from airspring_integrator.bag import specimen_series
             rec = specimen_series(params['resume_from'], self._specimens)
@@ -213,6 +216,7 @@ class IntegratorNode(Node):
     def _report(self, refusal) -> None:
         """A message or request of this node's refused: counted, published, in the status."""
         self._rejected[self.get_name()] = refusal.rejected_messages
+        self._refused_at(refusal.step, refusal.reason)
         publish_refusal(self, self._limit_pub, refusal)
         self._publish_status()
 
@@ -263,6 +267,9 @@ class IntegratorNode(Node):
             return  # our own, or a node that does not name itself
         node = topology.specimen_node(specimen, msg.node)
         self._rejected[node] = max(self._rejected.get(node, 0), msg.rejected_messages)
+        if msg.action == LimitEvent.ACTION_REPORT:
+            self._refused_at(msg.step, f'specimen {specimen}: {msg.reason}' if specimen
+                             else msg.reason)
         if msg.action == LimitEvent.ACTION_REPORT or self.loop.state in (loop.ABORTED, loop.DONE):
             self._publish_status()
             return
@@ -552,12 +559,24 @@ class IntegratorNode(Node):
             # idempotent: a rig answers a repeat, never re-applies; only unanswered specimens
             self._send(self.loop.command, self.loop.missing())
 
+    def _refused_at(self, step: int, reason: str) -> None:
+        """Keep the reason of a refused message of `step`, for the watchdog (the awaited step's
+        and the one before it only)."""
+        awaited = self.loop.command.step if self.loop.command is not None else 0
+        if step >= awaited - 1:
+            self._refusals = {s: r for s, r in self._refusals.items() if s >= awaited - 1}
+            self._refusals[int(step)] = reason
+
     def _unanswered(self) -> str:
-        """What the awaited step lacks, for the watchdog: no measurement, or answers kept that
-        the recorder has not reported recording (airspring_core.receipts)."""
+        """What the awaited step lacks, for the watchdog: no measurement (and the last message
+        of that step a node refused: a rig side without the test's secret answers untagged), or
+        answers kept that the recorder has not reported recording (airspring_core.receipts)."""
         held = self._receipts.held
         if not held:
-            return f'no measurement for step {self.loop.command.step}'
+            step = self.loop.command.step
+            refused = self._refusals.get(step)
+            return f'no measurement for step {step}' + (
+                f' (the last one refused: {refused})' if refused else '')
         return 'the recorder has not reported recording ' + ', '.join(
             f'the answer of step {step} on {t}' for t, (step, _) in sorted(held.items()))
 
