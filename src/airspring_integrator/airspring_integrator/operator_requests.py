@@ -42,14 +42,9 @@ def request(name: str, resolved: str, signer=None, nonce: Optional[int] = None):
     return req
 
 
-def call(node, name: str, signer=None, timeout: float = 10.0,
-         spin=None) -> Tuple[bool, str]:
-    """Call the integrator's service `name` from `node`: (success, its message). Raises
-    TimeoutError naming the service when no integrator answers within `timeout` [s].
-
-    :param spin: a callable(future, timeout) that completes the future (the caller's
-        executor); None spins `node` itself (rclpy.spin_until_future_complete)
-    """
+def call(node, name: str, signer=None, timeout: float = 10.0) -> Tuple[bool, str]:
+    """Call the integrator's service `name` from `node`, spinning it: (success, its message).
+    Raises TimeoutError naming the service when no integrator answers within `timeout` [s]."""
     import rclpy
 
     client = node.create_client(service_type(name), name)
@@ -58,10 +53,7 @@ def call(node, name: str, signer=None, timeout: float = 10.0,
         if not client.wait_for_service(timeout_sec=timeout):
             raise TimeoutError(f'no integrator answers {resolved} within {timeout:g} s')
         future = client.call_async(request(name, resolved, signer))
-        if spin is None:
-            rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-        else:
-            spin(future, timeout)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
         if not future.done():
             raise TimeoutError(f'{resolved}: no answer within {timeout:g} s')
         result = future.result()
