@@ -152,15 +152,21 @@ def drive(signer, held):
 
 def test_sim_rig_and_pressure_controller_refuse_a_signed_over_limit_command(tmp_path, secret):
     signer, path = secret
-    procs = start_nodes(tmp_path, path, (('airspring_rig_sim', 'rig'),
-                                         ('airspring_rig_sim', 'bellows'),
-                                         ('airspring_rig_sim', 'pressure_controller')))
+    procs = []
     try:
         with ros_node('specimen_watch') as (node, ex):
             moves = []  # (step, stroke) the rig sent to the specimen
+            # Subscribed before the rig starts: this probe seeing the rig's writer would not
+            # mean that writer has matched this reader, and a repeat of an answered step is
+            # answered again, not forwarded again (a step 0 missed here stays missed). A rig
+            # that starts after this reader exists learns of it in its first discovery, before
+            # the first command can reach it.
             node.create_subscription(DisplacementCommand, topology.SPECIMEN_STROKE,
                                      lambda m: moves.append((m.step, m.stroke)),
                                      qos(topology.STEP_QOS))
+            procs = start_nodes(tmp_path, path, (('airspring_rig_sim', 'rig'),
+                                                 ('airspring_rig_sim', 'bellows'),
+                                                 ('airspring_rig_sim', 'pressure_controller')))
 
             def held():
                 for _ in range(20):
