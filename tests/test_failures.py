@@ -94,7 +94,7 @@ def test_profile_csv_with_text_is_refused_as_simulate_refuses_it(tmp_path):
     run = airspring('run', *sets, '--bag', 'bag', cwd=tmp_path)
     assert sim.returncode == run.returncode == 2
     assert one_line_error(run.stderr) == one_line_error(sim.stderr)
-    assert "bad row 2: ['0', 'abc']" in run.stderr
+    assert "line 2: not numbers: ['0', 'abc']" in run.stderr
     assert not (tmp_path / 'bag').exists() and not (tmp_path / 'runs').exists()
 
 

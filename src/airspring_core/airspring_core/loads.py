@@ -27,6 +27,7 @@ road is at rest (U0 held at its end values, U0' = U0'' = 0).
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass, field
 import os
 from typing import Mapping, Sequence
@@ -157,23 +158,28 @@ def read_csv_columns(path, names: Sequence[str]):
     path = os.fspath(path)
     try:
         with open(path, newline='') as f:
-            rows = [row for row in csv.reader(f)
+            reader = csv.reader(f)
+            rows = [(reader.line_num, row) for row in reader
                     if row and row[0].strip() and not row[0].lstrip().startswith('#')]
     except OSError as exc:
         raise ValueError(f'profile cannot be read: {path!r} ({exc.strerror})') from None
     if not rows:
         raise ValueError(f'profile {path!r} is empty')
-    header = [h.strip() for h in rows[0]]
+    header = [h.strip() for h in rows[0][1]]
     missing = [n for n in names if n not in header]
     if missing:
         raise ValueError(f'profile {path!r} lacks column(s) {missing}; header is {header}')
     cols = [header.index(n) for n in names]
     data = np.empty((len(rows) - 1, len(names)))
-    for i, row in enumerate(rows[1:]):
+    for i, (number, row) in enumerate(rows[1:]):
         try:
             data[i] = [float(row[j]) for j in cols]
         except (IndexError, ValueError):
-            raise ValueError(f'profile {path!r}: bad row {i + 2}: {row!r}') from None
+            raise ValueError(f'profile {path!r} line {number}: not numbers: {row!r}') from None
+        for name, value in zip(names, data[i]):
+            if not math.isfinite(value):  # the column's name carries its unit: force_N
+                raise ValueError(f'profile {path!r} line {number}: {name} must be finite, '
+                                 f'got {float(value)!r}')
     return tuple(data[:, j] for j in range(len(names)))
 
 

@@ -158,26 +158,37 @@ def _bump(height, length, start):
 
 def read_profile(path: str) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Distance [m], left and right elevation [m] from a CSV (header row optional)."""
-    rows = []
+    rows, lines = [], []
     try:
         with open(path, newline='') as f:
-            for number_, row in enumerate(csv.reader(f), start=1):
+            reader = csv.reader(f)
+            for row in reader:
                 if not row or row[0].strip().startswith('#'):
                     continue
                 try:
                     rows.append([float(c) for c in row])
                 except ValueError:
                     if rows:
-                        raise ValueError(f'road_profile {path!r} line {number_}: not numbers: '
-                                         f'{row!r}') from None
+                        raise ValueError(f'road_profile {path!r} line {reader.line_num}: not '
+                                         f'numbers: {row!r}') from None
+                    continue  # the header
+                lines.append(reader.line_num)
+                bad = [c for c, v in zip(('distance', 'left', 'right'), rows[-1])
+                       if not math.isfinite(v)]
+                if bad:
+                    raise ValueError(f'road_profile {path!r} line {reader.line_num}: {bad[0]} '
+                                     f'must be finite, got {row!r} [m]')
     except OSError as e:
         raise ValueError(f'road_profile: cannot read {path!r}: {e.strerror}') from None
     if len(rows) < 4 or any(len(r) not in (2, 3) or len(r) != len(rows[0]) for r in rows):
         raise ValueError(f'road_profile {path!r} must have at least 4 rows of 2 or 3 columns '
                          f'(distance [m], left [m], right [m])')
     data = np.array(rows)
-    if not np.all(np.isfinite(data)) or np.any(np.diff(data[:, 0]) <= 0.0):
-        raise ValueError(f'road_profile {path!r}: distances must be finite and increasing [m]')
+    back = np.flatnonzero(np.diff(data[:, 0]) <= 0.0)
+    if back.size:
+        i = int(back[0]) + 1
+        raise ValueError(f'road_profile {path!r} line {lines[i]}: distances must increase, got '
+                         f'{float(data[i, 0])!r} m after {float(data[i - 1, 0])!r} m')
     right = data[:, 2] if data.shape[1] == 3 else data[:, 1]
     return data[:, 0], data[:, 1], right
 

@@ -86,11 +86,15 @@ def test_csv_refusals(tmp_path):
     assert _message(read_csv_columns, f, ('time_s', 'speed')) == (
         f"profile {str(f)!r} lacks column(s) ['speed']; header is ['time_s', 'force_N']")
     assert _message(read_csv_columns, f, ('time_s', 'force_N')) == (
-        f"profile {str(f)!r}: bad row 3: ['1', ' x']")
+        f"profile {str(f)!r} line 5: not numbers: ['1', ' x']")
     short = tmp_path / 's.csv'
     short.write_text('time_s,force_N\n0,1\n1\n')
     assert _message(read_csv_columns, short, ('force_N',)) == (
-        f"profile {str(short)!r}: bad row 3: ['1']")
+        f"profile {str(short)!r} line 3: not numbers: ['1']")
+    nan = tmp_path / 'n.csv'
+    nan.write_text('time_s,force_N\n# c\n0,1\n\n1,nan\n')
+    assert _message(read_csv_columns, nan, ('time_s', 'force_N')) == (
+        f"profile {str(nan)!r} line 5: force_N must be finite, got nan")
     good = tmp_path / 'g.csv'
     good.write_text('force_N,time_s\n5,0\n  # indented comment\n7,2\n')
     t, force = read_csv_columns(good, ('time_s', 'force_N'))

@@ -61,7 +61,8 @@ def test_profile_columns_in_any_order_and_comments(tmp_path):
      'after 0.2 s at row 2'),
     ([(0.0, 0.0), (0.3, 1.0), (0.1, 2.0)], 'time_s must be strictly increasing'),
     ([(0.0, 0.0)], 'at least 2 rows'),
-    ([(0.0, 0.0), (0.1, math.nan)], 'force_N must be finite, got nan N at row 1'),
+    ([(0.0, 0.0), (0.1, math.nan)], r"p.csv' line 3: force_N must be finite, got nan$"),
+    ([(0.0, 0.0), (math.inf, 1.0)], r"p.csv' line 3: time_s must be finite, got inf$"),
 ])
 def test_profile_validation(tmp_path, rows, message):
     path = write_csv(tmp_path / 'p.csv', ['time_s', 'force_N'], rows)

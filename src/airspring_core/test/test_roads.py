@@ -108,7 +108,12 @@ def test_profile_csv_gives_both_tracks_and_refuses_to_run_off_its_end(tmp_path):
         make_road({'road': 'profile', 'road_profile': '/no/such.csv'})
     bad = tmp_path / 'bad.csv'
     bad.write_text('0,0\n1,0\n1,0\n2,0\n')
-    with pytest.raises(ValueError, match='distances must be finite and increasing'):
+    with pytest.raises(ValueError, match=r"bad.csv' line 3: distances must increase, got "
+                                         r"1.0 m after 1.0 m$"):
+        make_road({'road': 'profile', 'road_profile': str(bad)})
+    bad.write_text('distance_m,left_m,right_m\n0,0,0\n# a comment\n1,nan,0\n2,0,0\n3,0,0\n')
+    with pytest.raises(ValueError, match=r"bad.csv' line 4: left must be finite, got "
+                                         r"\['1', 'nan', '0'\] \[m\]$"):
         make_road({'road': 'profile', 'road_profile': str(bad)})
 
 
