@@ -30,6 +30,37 @@ def holds(status: list, reason: str) -> list:
     return [m for m in status if m.state == TestStatus.STATE_HOLDING and reason in m.reason]
 
 
+def match_reports(node) -> dict:
+    """The last endpoint report (topology.MATCHED) of each node of the graph, by its name
+    ('rig', 'fl/rig'): a dict the probe `node` keeps up to date. Only a node itself knows what
+    its writer has matched: the probe seeing a node's writer (`count_publishers`) does not mean
+    that writer has matched the probe's reader, and a volatile writer's messages before that
+    never reach it."""
+    import json
+
+    from std_msgs.msg import String
+
+    from airspring_core import topology
+    from airspring_ros import qos
+
+    reports = {}
+
+    def keep(msg):
+        report = json.loads(msg.data)
+        reports[report['node']] = report
+    node.create_subscription(String, topology.MATCHED, keep,
+                             qos(topology.MATCH_REPORT.reader_qos))
+    return reports
+
+
+def matched(reports: dict, node: str, topic: str, side: str = 'publishes') -> int:
+    """The fewest readers that any of `node`'s writers on `topic` (fully qualified) has matched
+    by its last report (`match_reports`), or with side 'subscribes' the fewest writers any of
+    its readers has; 0 before it reports one."""
+    counts = reports.get(node, {}).get(side, {}).get(topic)
+    return min(counts) if counts else 0
+
+
 def spin_until(executor, predicate, timeout: float) -> bool:
     """Spin `executor` until `predicate()` is true or `timeout` [s] passes."""
     deadline = time.monotonic() + timeout

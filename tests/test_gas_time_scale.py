@@ -16,7 +16,7 @@ from airspring_core.specimens.bellows import make_spring
 from airspring_core.specimens.gas import GasSpecimen
 from airspring_integrator.processes import NodeProcess
 from airspring_ros import qos
-from rostest import ros_node, spin_until
+from rostest import match_reports, matched, ros_node, spin_until
 
 HOLD, SCALE, STROKE, RATE = 4.0, 0.5, 0.01, 0.05
 
@@ -37,9 +37,12 @@ def test_the_bellows_answers_after_its_lab_time_times_time_scale(tmp_path):
             setpoint = node.create_publisher(PressureSetpoint,
                                              topology.SPECIMEN_PRESSURE_SETPOINT,
                                              qos(topology.STEP_QOS))
+            reports = match_reports(node)
+            # the one answer goes out once: the bellows' writer must have matched this probe
             assert spin_until(executor, lambda: stroke.get_subscription_count() == 1
                               and setpoint.get_subscription_count() == 1
-                              and node.count_publishers(topology.SPECIMEN_FORCE) == 1, 60.0)
+                              and matched(reports, 'bellows', '/specimen/force') == 1,
+                              60.0), reports
             setpoint.publish(PressureSetpoint(step=0, pressure_gauge=2.0e5))
             stroke.publish(DisplacementCommand(step=0, stroke=STROKE))
             sent = time.monotonic()

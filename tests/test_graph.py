@@ -15,7 +15,7 @@ from airspring_integrator.processes import executable
 from airspring_core import topology
 from airspring_ros import qos
 from graphs import SIM_NODES, graph
-from rostest import spin_until, status_probe
+from rostest import match_reports, matched, spin_until, status_probe
 
 CASE = 'paper-step-10kN'
 STEPS = 200
@@ -303,15 +303,27 @@ def test_stale_duplicate_and_nan_messages_are_ignored_and_counted(tmp_path):
                                                  qos(topology.STEP_QOS))
                 pressure = node.create_publisher(PressureMeasurement, topology.PRESSURE,
                                                  qos(topology.STEP_QOS))
+                reports = match_reports(node)
                 assert spin_until(executor, lambda: any(m.step >= 5 for m in status), 60.0)
                 if inject:
-                    # Awaiting step 6 (its reaction is delayed 0.3 s by the rig): a stale and a
-                    # duplicate step, a future step, NaN for the awaited step.
-                    reaction.publish(ReactionMeasurement(step=4, stroke=0.0, force=1e6))
-                    reaction.publish(ReactionMeasurement(step=5, stroke=0.0, force=1e6))
+                    # Both ends matched: these writers reach every reader the rig side's do,
+                    # and the integrator's readers count them (by its own report).
+                    assert spin_until(executor, lambda: all(
+                        pub.get_subscription_count() >= matched(reports, owner, '/' + topic) > 0
+                        and matched(reports, 'integrator', '/' + topic, 'subscribes') >= 2
+                        for pub, owner, topic in (
+                            (reaction, 'rig', topology.REACTION),
+                            (pressure, 'pressure_controller', topology.PRESSURE))), 30.0), \
+                        reports
+                    # Awaiting step n + 1 (its reaction is delayed 0.3 s by the rig): a stale
+                    # and a duplicate step, a future step, NaN for the awaited step.
+                    n = status[-1].step
+                    reaction.publish(ReactionMeasurement(step=n - 1, stroke=0.0, force=1e6))
+                    reaction.publish(ReactionMeasurement(step=n, stroke=0.0, force=1e6))
                     reaction.publish(ReactionMeasurement(step=99, stroke=0.0, force=1e6))
-                    reaction.publish(ReactionMeasurement(step=6, stroke=0.0, force=math.nan))
-                    pressure.publish(PressureMeasurement(step=6, pressure_gauge=math.inf))
+                    reaction.publish(ReactionMeasurement(step=n + 1, stroke=0.0,
+                                                         force=math.nan))
+                    pressure.publish(PressureMeasurement(step=n + 1, pressure_gauge=math.inf))
                 assert spin_until(executor, lambda: status and status[-1].state
                                   == TestStatus.STATE_DONE, 60.0)
                 final = status[-1]

@@ -15,6 +15,7 @@ from airspring_integrator import config
 from airspring_integrator.bag import bag_series, read_bag
 from airspring_integrator.report import report_bag
 from graphs import graph
+from airspring_ros import qos
 from rostest import holds, spin_until, status_probe
 from test_graph import CASE, STEPS, airspring
 
@@ -86,7 +87,8 @@ def test_a_tiny_max_energy_error_holds_the_test_and_an_abort_ends_it(recorded, t
     with graph(tmp_path, CASE, {'max_energy_error': threshold}) as procs:
         with status_probe() as (node, executor, status):
             events = []
-            node.create_subscription(LimitEvent, topology.LIMIT_EVENT, events.append, 10)
+            node.create_subscription(LimitEvent, topology.LIMIT_EVENT, events.append,
+                                     qos(topology.LATCHED_QOS))
             assert spin_until(executor, lambda: holds(status, 'max_energy_error'), 60.0), \
                 [m.reason for m in status[-3:]]
             held = holds(status, 'max_energy_error')[-1]

@@ -6,7 +6,7 @@ from airspring_msgs.msg import LimitEvent, PressureMeasurement, PressureSetpoint
 from airspring_integrator.processes import NodeProcess
 from airspring_core import topology
 from airspring_ros import qos
-from rostest import ros_node, spin_until
+from rostest import match_reports, matched, ros_node, spin_until
 
 
 @pytest.fixture
@@ -24,9 +24,14 @@ def test_setpoints_answered_for_the_same_step_over_dds(controller):
                                  qos(topology.STEP_QOS))
         node.create_subscription(LimitEvent, topology.LIMIT_EVENT, events.append,
                                  qos(topology.LATCHED_QOS))
+        reports = match_reports(node)
         pub = node.create_publisher(PressureSetpoint, topology.PRESSURE_SETPOINT,
                                     qos(topology.STEP_QOS))
-        assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 20.0)
+        # Each set-point is answered once: the controller's writer must have matched this
+        # probe, by its own count (this probe seeing the writer would not show it).
+        assert spin_until(executor, lambda: pub.get_subscription_count() > 0
+                          and matched(reports, 'pressure_controller', '/pressure') >= 1,
+                          20.0), reports
         setpoints = {1: 250000.0, 2: 310000.5, 3: 180000.0}
         for step, p in setpoints.items():
             pub.publish(PressureSetpoint(step=step, pressure_gauge=p))

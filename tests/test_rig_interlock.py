@@ -17,7 +17,7 @@ from airspring_integrator import config
 from airspring_integrator.processes import NodeProcess
 from airspring_core import topology
 from airspring_ros import qos
-from rostest import ros_node, spin_until
+from rostest import match_reports, matched, ros_node, spin_until
 from test_hw_bridge import CASE, DeviceSim
 
 CMD = 'airspring_msgs/msg/DisplacementCommand'
@@ -156,17 +156,19 @@ def test_sim_rig_and_pressure_controller_refuse_a_signed_over_limit_command(tmp_
     try:
         with ros_node('specimen_watch') as (node, ex):
             moves = []  # (step, stroke) the rig sent to the specimen
-            # Subscribed before the rig starts: this probe seeing the rig's writer would not
-            # mean that writer has matched this reader, and a repeat of an answered step is
-            # answered again, not forwarded again (a step 0 missed here stays missed). A rig
-            # that starts after this reader exists learns of it in its first discovery, before
-            # the first command can reach it.
             node.create_subscription(DisplacementCommand, topology.SPECIMEN_STROKE,
                                      lambda m: moves.append((m.step, m.stroke)),
                                      qos(topology.STEP_QOS))
+            reports = match_reports(node)
             procs = start_nodes(tmp_path, path, (('airspring_rig_sim', 'rig'),
                                                  ('airspring_rig_sim', 'bellows'),
                                                  ('airspring_rig_sim', 'pressure_controller')))
+            # A repeat of an answered step is answered again, not forwarded again: a step 0
+            # this probe missed would stay missed. So the rig's stroke writer must have matched
+            # both its readers (the bellows, this probe), by the rig's own count.
+            assert spin_until(ex, lambda: matched(reports, 'rig',
+                                                          '/specimen/stroke') >= 2, 60.0), \
+                reports
 
             def held():
                 for _ in range(20):
@@ -177,8 +179,6 @@ def test_sim_rig_and_pressure_controller_refuse_a_signed_over_limit_command(tmp_
                 for step, stroke in moves:
                     assert first.setdefault(step, stroke) == stroke, (step, moves)
                 return [first[step] for step in sorted(first)]
-            assert spin_until(ex, lambda: node.count_publishers(topology.SPECIMEN_STROKE) >= 1,
-                              60.0)
             counts = drive(signer, held)
     finally:
         stop_nodes(procs)
@@ -270,6 +270,7 @@ def test_hw_rig_refuses_a_pressure_measurement_that_is_not_the_tests(tmp_path, s
                 node.create_subscription(PressureMeasurement, topology.PRESSURE,
                                          lambda m: heard.append(('pressure', m.step))
                                          if m.test_id else None, qos(topology.STEP_QOS))
+                reports = match_reports(node)
                 pub = node.create_publisher(PressureMeasurement, topology.PRESSURE,
                                             qos(topology.STEP_QOS))
                 forged = [PressureMeasurement(step=500, pressure_gauge=2.0e5, settled=True),
@@ -281,6 +282,11 @@ def test_hw_rig_refuses_a_pressure_measurement_that_is_not_the_tests(tmp_path, s
                     if spin_until(ex, lambda: len({e.step for e in events}) >= 2, 2.0):
                         break
                 cmd, sp = command_publishers(node, ex)
+                # Each answer of step 0 goes out once: its writer must have matched this probe
+                # (and the controller's, the rig too), by the node's own count.
+                assert spin_until(ex, lambda: matched(reports, 'rig', '/reaction') >= 1
+                                  and matched(reports, 'pressure_controller',
+                                                      '/pressure') >= 2, 60.0), reports
                 cmd.publish(command(signer, 0, 0.0))
                 spin_until(ex, lambda: False, 1.0)  # the rig has the command, not the pressure
                 sp.publish(setpoint(signer, 0, 2.0e5))
@@ -510,8 +516,8 @@ def _publisher(node, ex, cls, topic):
 
 def _watch(node, *topics):
     """Lists of what the probe hears on each (message type, topic) of `topics` (step QoS), and
-    on the LimitEvents."""
-    heard = {}
+    on the LimitEvents; under topology.MATCHED, the nodes' match reports (`match_reports`)."""
+    heard = {topology.MATCHED: match_reports(node)}
     for cls, topic, q in (*((c, t, topology.STEP_QOS) for c, t in topics),
                           (LimitEvent, topology.LIMIT_EVENT, topology.LATCHED_QOS)):
         heard[topic] = []
@@ -519,15 +525,19 @@ def _watch(node, *topics):
     return heard
 
 
-def _forwarded(node, ex, heard, send, forwarded, answer_type, answer_topic):
+def _forwarded(node, ex, heard, send, forwarded, answer_type, answer_topic, relayed):
     """`send()` (a signed command or set-point to the node) until the node forwards it on
-    `forwarded`; then a publisher of answers on `answer_topic`, once the node reads it."""
+    `forwarded`; then a publisher of answers on `answer_topic`, once the node reads it and
+    (`relayed`: (node, topic)) its writer of what it makes of them has matched this probe, by
+    its own count: it relays an answer once."""
     for _ in range(30):  # until the node's writer to the specimen has matched this probe
         send()
         if spin_until(ex, lambda: heard[forwarded], 2.0):
             break
     answer = node.create_publisher(answer_type, answer_topic, qos(topology.STEP_QOS))
-    assert spin_until(ex, lambda: answer.get_subscription_count() >= 1, 30.0), answer_topic
+    assert spin_until(ex, lambda: answer.get_subscription_count() >= 1
+                      and matched(heard[topology.MATCHED], *relayed) >= 1, 30.0), \
+        (answer_topic, heard[topology.MATCHED])
     return heard[forwarded][0], answer
 
 
@@ -547,7 +557,7 @@ def test_the_sim_rig_reads_only_its_specimens_tagged_force(tmp_path, secret):
             stroke, force = _forwarded(node, ex, heard,
                                        lambda: cmd.publish(command(signer, 0, 0.004)),
                                        topology.SPECIMEN_STROKE, ReactionMeasurement,
-                                       topology.SPECIMEN_FORCE)
+                                       topology.SPECIMEN_FORCE, ('rig', '/reaction'))
             force.publish(ReactionMeasurement(step=0, stroke=stroke.stroke, force=4.0e4,
                                               test_id=signer.test_id, tag=[7] * 32))
             force.publish(signer.sign(REACTION, '/reaction', ReactionMeasurement(
@@ -584,7 +594,8 @@ def test_the_sim_pressure_controller_relays_only_its_bellows_tagged_pressure(tmp
             forwarded, answer = _forwarded(node, ex, heard,
                                            lambda: sp.publish(setpoint(signer, 0, 2.1e5)),
                                            topology.SPECIMEN_PRESSURE_SETPOINT,
-                                           PressureMeasurement, topology.SPECIMEN_PRESSURE)
+                                           PressureMeasurement, topology.SPECIMEN_PRESSURE,
+                                           ('pressure_controller', '/pressure'))
             answer.publish(PressureMeasurement(step=0, pressure_gauge=9.0e5, settled=True,
                                                test_id=signer.test_id, tag=[7] * 32))
             answer.publish(signer.sign(PRESSURE, '/specimen/pressure', PressureMeasurement(
