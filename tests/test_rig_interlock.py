@@ -405,6 +405,8 @@ def test_the_integrator_holds_when_the_rig_refuses(tmp_path, secret):
             node.create_subscription(DisplacementCommand, topology.SPECIMEN_STROKE,
                                      lambda m: moves.append((m.step, m.stroke)),
                                      qos(topology.STEP_QOS))
+            reports = match_reports(node)
+
             def start(pkg, exe, *extra):
                 log = open(tmp_path / f'{exe}.log', 'w')
                 procs.append((NodeProcess(pkg, exe, ros_args=['--params-file', str(case),
@@ -412,12 +414,11 @@ def test_the_integrator_holds_when_the_rig_refuses(tmp_path, secret):
             start('airspring_rig_sim', 'rig', '-p', 'max_stroke_increment:=0.002')
             start('airspring_rig_sim', 'bellows')
             start('airspring_rig_sim', 'pressure_controller')
-            # The integrator starts once this probe has matched the rig's stroke writer (and
-            # the discovery has settled), so it hears step 0 on: the integrator's readiness
-            # check sees its own endpoints, not the rig's writer to a third party.
-            assert spin_until(ex, lambda: node.count_publishers(topology.SPECIMEN_STROKE) >= 1
-                              and node.get_subscriptions_info_by_topic(
-                                  topology.SPECIMEN_STROKE), 60.0)
+            # The integrator starts once the rig's stroke writer has matched this probe and the
+            # bellows (by the rig's own count), so the probe hears step 0 on: the integrator's
+            # readiness check sees its own endpoints, not the rig's writer to a third party.
+            assert spin_until(ex, lambda: matched(reports, 'rig', '/specimen/stroke') >= 2,
+                              60.0), reports
             spin_until(ex, lambda: False, 0.5)
             start('airspring_integrator', 'integrator')
             # The limit hold (a watchdog hold of a slow start is HOLDING too, and passes)
