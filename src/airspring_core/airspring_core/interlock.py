@@ -138,7 +138,23 @@ class Verdict:
     refusal: Optional[Refusal] = None
 
 
-class Interlock:
+class _Refusals:
+    """What a node has refused (`rejected`), counted as each refusal is made: the number is in
+    every refusal of the node (LimitEvent.rejected_messages)."""
+
+    node: str
+    signer: Optional[Signer]
+    rejected: int
+
+    def _tag_refusal(self, type_name: str, topic: str, msg) -> Optional[Refusal]:
+        """`tag_refusal` of `msg` taken on `topic` (fully qualified), counted."""
+        refusal = tag_refusal(self.node, self.signer, type_name, topic, msg, self.rejected)
+        if refusal is not None:
+            self.rejected += 1
+        return refusal
+
+
+class Interlock(_Refusals):
     """One node's check of the commands of one message type.
 
     :param node: the node's name, named in every refusal
@@ -258,10 +274,7 @@ class Interlock:
     def check_answer(self, type_name: str, topic: str, msg) -> Optional[Refusal]:
         """`tag_refusal` of an answer this node takes on `topic` (the hardware rig waits
         for the pressure controller's), counted with its refused commands."""
-        refusal = tag_refusal(self.node, self.signer, type_name, topic, msg, self.rejected)
-        if refusal is not None:
-            self.rejected += 1
-        return refusal
+        return self._tag_refusal(type_name, topic, msg)
 
     def check_force(self, step: int, force: float) -> Optional[Refusal]:
         """A refusal when a measured force [N] exceeds `max_force` (or is not finite); the
@@ -350,7 +363,7 @@ class OperatorRequests:
                        f'{self.node}: {service.rsplit("/", 1)[-1]} refused: {why}', rejected + 1)
 
 
-class Tags:
+class Tags(_Refusals):
     """The tags of a node that takes no command of its own to limit (the simulated bellows, the
     replay rig): it tags what it publishes and checks the tag of what it takes, bound to its
     topics, which are resolved once.
@@ -377,11 +390,7 @@ class Tags:
 
     def refusal(self, type_name: str, topic: str, msg) -> Optional[Refusal]:
         """`tag_refusal` of `msg`, taken on `topic` (one of `topics`), counted."""
-        refusal = tag_refusal(self.node, self.signer, type_name, self.topics[topic], msg,
-                              self.rejected)
-        if refusal is not None:
-            self.rejected += 1
-        return refusal
+        return self._tag_refusal(type_name, self.topics[topic], msg)
 
 
 def for_node(node: str, type_name: str, params: Mapping,
