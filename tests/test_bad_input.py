@@ -463,6 +463,10 @@ def assert_one_line_exit_2(out, *expect):
     (('operator', 'resume', '--auth-file', 'no-such.secret'),
      ('auth_file no-such.secret: cannot open: No such file or directory',)),
     (('operator', 'resume', '--namespace', 'cell 2'), ("--namespace 'cell 2' is not a ROS",)),
+    (('operator', 'activate'), ('activate needs --node NODE (the rig-side node: rig, fl/rig)',)),
+    (('operator', 'resume', '--node', 'rig'),
+     ('--node is for activate only (the integrator answers resume)',)),
+    (('operator', 'activate', '--node', '/fl/rig'), ("--node '/fl/rig' is not a node name",)),
 ])
 def test_bad_command_lines_are_one_line_and_exit_2(tmp_path, args, expect):
     assert_one_line_exit_2(airspring(*args, cwd=tmp_path), *expect)
@@ -533,3 +537,8 @@ def test_an_operator_request_with_no_integrator_is_one_line_and_exit_1(tmp_path)
     assert (out.returncode, out.stdout) == (1, '')
     assert out.stderr == ('airspring: pause_test: no integrator answers /nobody_here/pause_test '
                           'within 0.5 s\n')
+    out = airspring('operator', 'activate', '--node', 'fl/rig', '--namespace', 'nobody_here',
+                    '--timeout', '0.5', cwd=tmp_path)
+    assert (out.returncode, out.stdout, out.stderr) == (
+        1, '', 'airspring: fl/rig/activate: no node answers /nobody_here/fl/rig/activate within '
+        '0.5 s\n')

@@ -148,7 +148,16 @@ class _Refusals:
 
     def _tag_refusal(self, type_name: str, topic: str, msg) -> Optional[Refusal]:
         """`tag_refusal` of `msg` taken on `topic` (fully qualified), counted."""
-        refusal = tag_refusal(self.node, self.signer, type_name, topic, msg, self.rejected)
+        return self._counted(tag_refusal(self.node, self.signer, type_name, topic, msg,
+                                         self.rejected))
+
+    def operator_refusal(self, requests: 'OperatorRequests', service: str, request, step: int,
+                         now_ns: int) -> Optional[Refusal]:
+        """`requests.refusal` of an operator's request to this node's `service` (its activate:
+        topology.ACTIVATE, fully qualified), counted."""
+        return self._counted(requests.refusal(service, request, step, self.rejected, now_ns))
+
+    def _counted(self, refusal: Optional[Refusal]) -> Optional[Refusal]:
         if refusal is not None:
             self.rejected += 1
         return refusal
@@ -319,8 +328,9 @@ OPERATOR_MAX_AGE = 60.0
 
 
 class OperatorRequests:
-    """The integrator's check of an operator's requests that let a test move (start_test,
-    resume_test: topology.AUTHORIZED_SERVICES, airspring_msgs/srv/OperatorRequest).
+    """The check of an operator's requests that let a test move (airspring_msgs/srv/
+    OperatorRequest): the integrator's start_test and resume_test (topology.AUTHORIZED_SERVICES),
+    a rig-side node's activate (topology.ACTIVATE).
 
     With the test's signer, a request is taken only with the test's id and a valid tag for the
     service's fully qualified name, and a nonce newer than every one taken before and within

@@ -29,6 +29,18 @@ RESUME_TEST = 'resume_test'
 ABORT_TEST = 'abort_test'
 AUTHORIZED_SERVICES = (START_TEST, RESUME_TEST)
 OPERATOR_REQUEST_TYPE = 'airspring_msgs/srv/OperatorRequest_Request'
+# Each rig-side node's own service (node-private: '/fl/rig/activate') that activates it, with the
+# test's secret the only way besides its autostart (airspring_ros.OperatorActivation): an
+# OperatorRequest too. Its lifecycle ChangeState 'activate' is then refused.
+ACTIVATE = '~/activate'
+
+
+def authorized(service: str) -> bool:
+    """Whether an operator's request to `service` (a relative name: 'resume_test',
+    'fl/rig/activate') is an OperatorRequest, tagged under the test's secret."""
+    return service in AUTHORIZED_SERVICES or service.rsplit('/', 1)[-1] == ACTIVATE[2:]
+
+
 STATUS = 'status'
 LIMIT_EVENT = 'limit_event'
 TEST_PARAMETERS = 'test_parameters'

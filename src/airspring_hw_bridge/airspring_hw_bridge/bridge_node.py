@@ -3,7 +3,9 @@
 A hardware node is a lifecycle node (lifecycle_py `talker.py`): configure = build the driver,
 connect and verify the device (FAILURE with the reason when it is absent or not ready); activate =
 take moves again and start serving commands; deactivate = stop serving and hold; cleanup /
-shutdown = release the device. With `autostart_lifecycle` (default true) the node configures and
+shutdown = release the device. With the test's secret only the node's autostart or an
+operator's tagged request to its `~/activate` service activates it
+(airspring_ros.OperatorActivation): a ChangeState 'activate' fails, and the machine stays held. With `autostart_lifecycle` (default true) the node configures and
 activates itself at start, so `airspring run --backend hw` needs no lifecycle manager; configure
 is retried each second for `hw.connect_timeout` (a device switched on after the bridge), then the
 process ends with exit code 1 and the reason in the log.
@@ -36,7 +38,8 @@ from airspring_hw_bridge.drivers import DeviceError, make_driver
 from airspring_core import interlock, topology
 from airspring_core.parameters import HW_PARAMETERS, SAFETY_PARAMETERS
 from airspring_core.step_gate import IGNORED, REPEAT, StepGate
-from airspring_ros import MatchReport, declare, header_stamp, publish_refusal, qos
+from airspring_ros import (MatchReport, OperatorActivation, declare, header_stamp,
+                           publish_refusal, qos)
 
 DEVICE_TOPIC = '~/device'  # latched JSON: lifecycle state, device, last failure
 
@@ -79,6 +82,14 @@ class BridgeNode(LifecycleNode):
         # What its endpoints have matched, for the integrator's start (topology.MATCHED).
         self._match_report = MatchReport(self, topology.MATCH_REPORT,
                                          active=lambda: self._state() == 'active')
+        # With the test's secret, only its autostart or an operator's tagged request activates
+        # it: a stranger's ChangeState 'activate' does not release a machine held by a
+        # deactivation.
+        self._activation = OperatorActivation(
+            self, topology.ACTIVATE, self.interlock,
+            interlock.OperatorRequests(name, self.interlock.signer),
+            lambda: 0 if self._gate.last is None else self._gate.last,
+            lambda refusal: publish_refusal(self, self._limit_pub, refusal))
         self._deactivate_requested = False
         self._autostart = self.cfg['autostart_lifecycle']
         self._autostart_until = time.monotonic() + self.cfg['hw.connect_timeout']
@@ -134,6 +145,10 @@ class BridgeNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        refused = self._activation.refusal()
+        if refused:  # a ChangeState 'activate' with the test's secret: the machine stays held
+            self.get_logger().error(refused)  # (`failure` keeps the device's last one)
+            return TransitionCallbackReturn.FAILURE
         try:
             self.on_device_active()
         except DeviceError as exc:
@@ -345,7 +360,7 @@ class BridgeNode(LifecycleNode):
                 return
             state = self._state()
         if state == 'inactive':
-            if self.trigger_activate() != TransitionCallbackReturn.SUCCESS:
+            if self._activation.own(self.trigger_activate) != TransitionCallbackReturn.SUCCESS:
                 self._give_up('activate')
                 return
         self._autostart = False

@@ -403,9 +403,9 @@ def cmd_replay(args) -> int:
 
 
 def cmd_operator(args) -> int:
-    """Call the integrator's start_test, pause_test, resume_test or abort_test (with the test's
-    secret, start and resume are tagged: operator_requests); its answer on stdout, exit 0, or a
-    refusal on stderr, exit 1."""
+    """Call the integrator's start_test, pause_test, resume_test or abort_test, or a rig-side
+    node's activate (with the test's secret, start, resume and activate are tagged:
+    operator_requests); its answer on stdout, exit 0, or a refusal on stderr, exit 1."""
     from airspring_core import auth
     from airspring_integrator import operator_requests
 
@@ -415,13 +415,22 @@ def cmd_operator(args) -> int:
                                            args.namespace):
         raise UsageError(f'--namespace {args.namespace!r} is not a ROS namespace (names of '
                          'letters, digits and _, each from a letter, joined by /)')
+    if (args.action == 'activate') != (args.node is not None):
+        raise UsageError('activate needs --node NODE (the rig-side node: rig, fl/rig)'
+                         if args.node is None else
+                         f'--node is for activate only (the integrator answers {args.action})')
+    if args.node is not None and not re.fullmatch(r'[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*',
+                                                  args.node):
+        raise UsageError(f'--node {args.node!r} is not a node name (names of letters, digits '
+                         'and _, each from a letter, joined by /: rig, fl/rig)')
     signer = auth.signer_from({auth.PARAMETER: args.auth_file or ''})
     import rclpy
 
     rclpy.init()
     try:
         node = rclpy.create_node('operator', namespace=args.namespace or '')
-        name = operator_requests.SERVICES[args.action]
+        name = (operator_requests.node_service(args.node) if args.action == 'activate' else
+                operator_requests.SERVICES[args.action])
         try:
             ok, message = operator_requests.call(node, name, signer, args.timeout)
         except TimeoutError as exc:
@@ -638,16 +647,21 @@ def build_parser() -> argparse.ArgumentParser:
         os.execv(exe, argv)
 
     p = sub.add_parser('operator', help='start, pause, resume or abort a running test (the '
-                       'integrator\'s services; start and resume need the test\'s secret)')
+                       'integrator\'s services), or activate a held rig-side node (start, '
+                       'resume and activate need the test\'s secret)')
     from airspring_integrator.operator_requests import SERVICES as OPERATOR_ACTIONS
     p.add_argument('action', choices=sorted(OPERATOR_ACTIONS),
                    help='start and resume let the test move: with the test\'s secret they are '
                    'tagged, and the integrator refuses them untagged; pause and abort only halt '
-                   'it, and anyone on the ROS domain may send them')
+                   'it, and anyone on the ROS domain may send them; activate (with --node) '
+                   'releases a rig-side node held by a lifecycle deactivate, which with the '
+                   'test\'s secret takes no ChangeState activate')
     p.add_argument('--auth-file', metavar='FILE', help='the test\'s secret: test.secret in the '
-                   'run directory of `airspring run` (needed for start and resume)')
+                   'run directory of `airspring run` (needed for start, resume and activate)')
     p.add_argument('--namespace', metavar='NS', help='the integrator\'s namespace (default: '
-                   'none)')
+                   'none), or the namespace --node is in')
+    p.add_argument('--node', metavar='NODE', help='for activate: the rig-side node (rig, '
+                   'pressure_controller, bellows; fl/rig for a corner\'s)')
     p.add_argument('--timeout', type=float, default=10.0, metavar='S',
                    help='how long to wait for the integrator [s] (default 10)')
     p.set_defaults(func=cmd_operator)

@@ -227,6 +227,80 @@ def publish_refusal(node, publisher, refusal) -> None:
     node.get_logger().warn(f'{refusal.reason} ({refusal.rejected_messages} refused so far)')
 
 
+class OperatorActivation:
+    """The lifecycle 'activate' of a rig-side node, with the test's secret taken only from the
+    node itself (its autostart: `own`) or from an operator's tagged request to its `~/activate`
+    service (airspring_msgs/srv/OperatorRequest: the test's id, a fresh nonce and the tag for the
+    service's fully qualified name, checked by airspring_core.interlock.OperatorRequests;
+    `airspring operator activate NODE`). A lifecycle ChangeState 'activate' is then refused
+    (`refusal`, which the node's on_activate returns FAILURE with): a machine held by
+    deactivating its node is not released by whoever else is on the ROS domain. Deactivating
+    stays open to anyone, as a stop does. Without the secret ChangeState activates as before.
+
+    :param node: the lifecycle node (its `trigger_activate`, and `failure`: why a transition
+        failed)
+    :param service: the service's name (airspring_core.topology.ACTIVATE: node-private)
+    :param refusals: its count of refused messages (an airspring_core.interlock Interlock or
+        Tags: `operator_refusal`)
+    :param requests: an airspring_core.interlock.OperatorRequests with the node's signer
+    :param step: the node's last step, named in a refusal
+    :param report: what the node does with a refused request (publish_refusal, when it can)
+    """
+
+    def __init__(self, node, service: str, refusals, requests, step: Callable[[], int],
+                 report: Callable):
+        from airspring_msgs.srv import OperatorRequest
+
+        self._node = node
+        self._refusals = refusals
+        self._requests = requests
+        self._step = step
+        self._report = report
+        self._own = False
+        self._service = node.create_service(OperatorRequest, service, self._serve)
+
+    @property
+    def service(self) -> str:
+        """The fully qualified name of the node's activate service ('/fl/rig/activate')."""
+        return self._service.service_name
+
+    def refusal(self) -> str:
+        """'' when the activation under way may go on; else why it is refused."""
+        if self._requests.signer is None or self._own:
+            return ''
+        return (f'{self._node.get_name()}: activate refused: with the test\'s secret only the '
+                f'node itself or an operator\'s tagged request to {self.service} activates it '
+                '(airspring operator activate)')
+
+    def own(self, transition: Callable):
+        """`transition()` (the node's trigger_activate), as the node's own: allowed."""
+        self._own = True
+        try:
+            return transition()
+        finally:
+            self._own = False
+
+    def _serve(self, request, response):
+        from rclpy.lifecycle import TransitionCallbackReturn
+
+        refusal = self._refusals.operator_refusal(self._requests, self.service, request,
+                                                  self._step(), time.time_ns())
+        if refusal is not None:
+            self._report(refusal)
+            response.success, response.message = False, refusal.reason
+            return response
+        state = self._node._state_machine.current_state[1]
+        if state != 'inactive':
+            response.success = state == 'active'
+            response.message = f'{self._node.get_name()} is {state}'
+            return response
+        done = self.own(self._node.trigger_activate) == TransitionCallbackReturn.SUCCESS
+        response.success = done
+        response.message = ('active' if done else
+                            self._node.failure or f'{self._node.get_name()}: activate failed')
+        return response
+
+
 class MatchReport:
     """How many endpoints each of `node`'s endpoints on `spec.topics` (or `topics`: relative
     names, resolved in the node's namespace) has matched over DDS, and, with `active`, whether

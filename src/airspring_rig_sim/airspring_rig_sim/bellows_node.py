@@ -56,7 +56,7 @@ class BellowsNode(SimLifecycleNode):
                                         topology.SPECIMEN_PRESSURE_SETPOINT,
                                         topology.SPECIMEN_PRESSURE, topology.PRESSURE))
         self._stroke_gate = None  # made by the first configure, with the specimen: see there
-        self.autostart()
+        self.autostart(self._tags)
 
     def configure(self) -> None:
         if self._stroke_gate is None:

@@ -12,7 +12,10 @@ bridge's nodes do, so both backends are brought up alike:
   re-applied, and a latched trip stays latched;
 * activate: create the subscriptions to the integrator's commands (as the bridge does) and
   enable the publishers; only now is anything answered or moved. The node's MatchReport says
-  whether it is active, and the integrator starts only with active nodes, on both backends;
+  whether it is active, and the integrator starts only with active nodes, on both backends.
+  With the test's secret only the node's autostart or an operator's tagged request to its
+  `~/activate` service activates it (airspring_ros.OperatorActivation), as on the bridge; a
+  ChangeState 'activate' fails;
 * deactivate: destroy the command subscriptions, cancel the delayed answers, disable the
   publishers; a message that still arrives on a sim topic is dropped, never applied;
 * cleanup / shutdown: destroy the publishers and subscriptions.
@@ -26,11 +29,11 @@ waits, unconfigured, for lifecycle_msgs ChangeState requests.
 import functools
 from typing import Callable, List
 
-from airspring_core import topology
+from airspring_core import interlock, topology
 from airspring_core.parameters import LIFECYCLE_PARAMETERS
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
-from airspring_ros import MatchReport, declare, qos
+from airspring_ros import MatchReport, OperatorActivation, declare, qos
 
 
 class SimLifecycleNode(LifecycleNode):
@@ -112,15 +115,27 @@ class SimLifecycleNode(LifecycleNode):
         return gated
 
     # ----- lifecycle ---------------------------------------------------------------------------
-    def autostart(self) -> None:
-        """Configure and activate now if `autostart_lifecycle` (the end of a subclass's
-        __init__); ValueError with the reason when a transition fails."""
+    def autostart(self, refusals) -> None:
+        """The operator's `~/activate` service (with the test's secret the only way to activate
+        the node besides this), then configure and activate now if `autostart_lifecycle` (the
+        end of a subclass's __init__); ValueError with the reason when a transition fails.
+
+        :param refusals: the node's count of refused messages, with its signer (its
+            airspring_core.interlock Interlock or Tags)
+        """
+        self._activation = OperatorActivation(
+            self, topology.ACTIVATE, refusals,
+            interlock.OperatorRequests(self.get_name(), refusals.signer),
+            lambda: 0,  # (a sim node keeps no step of the test's while inactive)
+            # (its lifecycle LimitEvent writer is disabled while it is inactive)
+            lambda refusal: self.get_logger().warn(
+                f'{refusal.reason} ({refusal.rejected_messages} refused so far)'))
         if not self.cfg['autostart_lifecycle']:
             self.get_logger().info('unconfigured: waiting for configure/activate')
             return
         if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
             raise ValueError(self._refused or f'{self.get_name()}: configure failed')
-        if self.trigger_activate() != TransitionCallbackReturn.SUCCESS:
+        if self._activation.own(self.trigger_activate) != TransitionCallbackReturn.SUCCESS:
             raise ValueError(self.failure or f'{self.get_name()}: activate failed')
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -137,6 +152,10 @@ class SimLifecycleNode(LifecycleNode):
         return super().on_configure(state)
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        refused = self._activation.refusal()
+        if refused:  # a ChangeState 'activate' with the test's secret: the node stays held
+            self.get_logger().error(refused)
+            return TransitionCallbackReturn.FAILURE
         self.inputs()
         self.active = True
         self.get_logger().info('active: serving commands')

@@ -53,7 +53,7 @@ class PressureControllerNode(SimLifecycleNode):
         self._specimen_topics = (self.resolve_topic_name(topology.SPECIMEN_PRESSURE_SETPOINT),
                                  self.resolve_topic_name(topology.SPECIMEN_PRESSURE))
         self._gate = None  # made by the first configure, with the regulator: see configure
-        self.autostart()
+        self.autostart(self._interlock)
 
     def configure(self) -> None:
         cfg = self.cfg

@@ -44,7 +44,7 @@ class RigNode(SimLifecycleNode):
         self._specimen_topics = (self.resolve_topic_name(topology.SPECIMEN_STROKE),
                                  self.resolve_topic_name(topology.SPECIMEN_FORCE))
         self._gate = None  # made by the first configure, with the actuator: see configure
-        self.autostart()
+        self.autostart(self._interlock)
 
     def configure(self) -> None:
         cfg = self.cfg

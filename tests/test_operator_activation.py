@@ -1,0 +1,93 @@
+"""With the test's secret, a rig-side node is activated only by itself (its autostart) or by an
+operator's tagged request to its `~/activate` service (`airspring operator activate --node`):
+a lifecycle ChangeState 'activate' from anyone else on the ROS domain is refused, so a machine
+held by deactivating its node stays held. Deactivating stays open to anyone, as a stop does.
+
+The sim rig and the hardware bridge's rig (against the Modbus device simulator) run in their
+own processes with the test's secret; the probe drives their real lifecycle_msgs services.
+"""
+
+import subprocess
+
+from lifecycle_msgs.msg import State, Transition
+
+from airspring_integrator import operator_requests as ops
+from airspring_integrator.processes import executable
+from rostest import call, lifecycle, ros_node, spin_until
+from test_hw_bridge import DeviceSim
+from test_rig_interlock import secret, start_bridges, start_nodes, stop_nodes  # noqa: F401
+
+
+def operator(*args, cwd):
+    return subprocess.run([str(executable('airspring_integrator', 'airspring')), 'operator',
+                           *args], capture_output=True, text=True, timeout=60, cwd=cwd)
+
+
+def held_until_the_operator_activates(node, ex, tmp_path, signer, path, log, name='rig',
+                                      hold=lambda: None):
+    """Deactivate `name` (anyone may), refuse a ChangeState activate and the stranger's
+    requests, activate it with `airspring operator activate`, refuse a replayed request.
+
+    :param log: the node's log file
+    :param hold: the machine's hold coil as last written (None: no machine)
+    """
+    transition, state = lifecycle(node, ex, name)
+    assert state() == State.PRIMARY_STATE_ACTIVE  # its own autostart, with the secret
+    assert hold() in (None, False)
+    assert transition(Transition.TRANSITION_DEACTIVATE)
+    assert state() == State.PRIMARY_STATE_INACTIVE
+    assert hold() in (None, True)
+    # A lifecycle manager's (or a stranger's) activate: refused, the machine stays held.
+    assert not transition(Transition.TRANSITION_ACTIVATE)
+    assert state() == State.PRIMARY_STATE_INACTIVE
+    client = node.create_client(ops.service_type(f'{name}/activate'), f'{name}/activate')
+    assert client.wait_for_service(timeout_sec=20.0)
+    resolved = client.service_name
+    assert resolved == f'/{name}/activate'
+    for request, why, resend in ((ops.request(f'{name}/activate', resolved),
+                                  'no test id (unauthenticated)', 2.0),
+                                 (ops.request(f'{name}/activate', '/resume_test', signer),
+                                  'bad tag', None)):
+        # (the first is re-sent until answered: it changes nothing, and proves the response
+        # path before the requests that do: rostest.call)
+        answer = call(ex, client, request, resend=resend)
+        assert (answer.success, answer.message) == (False, f'{name}: activate refused: {why}')
+        assert state() == State.PRIMARY_STATE_INACTIVE
+    assert hold() in (None, True)  # still held
+    early = ops.request(f'{name}/activate', resolved, signer)  # (signed, kept back)
+    spin_until(ex, lambda: False, 0.1)
+    out = operator('activate', '--node', name, '--auth-file', str(path), cwd=tmp_path)
+    assert (out.returncode, out.stdout, out.stderr) == (0, f'{name}/activate: active\n', '')
+    assert state() == State.PRIMARY_STATE_ACTIVE
+    assert hold() in (None, False)  # released
+    assert transition(Transition.TRANSITION_DEACTIVATE)
+    answer = call(ex, client, early)
+    assert not answer.success and answer.message.endswith('(a replayed request)'), answer
+    assert state() == State.PRIMARY_STATE_INACTIVE
+    text = log.read_text()
+    assert f'{name}: activate refused: with the test\'s secret only the node itself or an ' \
+        f'operator\'s tagged request to /{name}/activate activates it' in text, text
+
+
+def test_a_held_sim_rig_is_released_only_by_the_operators_tagged_request(tmp_path, secret):
+    signer, path = secret
+    procs = start_nodes(tmp_path, path, (('airspring_rig_sim', 'rig'),))
+    try:
+        with ros_node('lifecycle_manager') as (node, ex):
+            held_until_the_operator_activates(node, ex, tmp_path, signer, path,
+                                              tmp_path / 'airspring_rig_sim-rig.log')
+    finally:
+        stop_nodes(procs)
+
+
+def test_a_held_hw_rig_is_released_only_by_the_operators_tagged_request(tmp_path, secret):
+    signer, path = secret
+    with DeviceSim(tmp_path) as dev:
+        procs = start_bridges(tmp_path, path, dev)
+        try:
+            with ros_node('lifecycle_manager') as (node, ex):
+                held_until_the_operator_activates(
+                    node, ex, tmp_path, signer, path, tmp_path / 'airspring_hw_bridge-rig.log',
+                    hold=lambda: [e['value'] for e in dev.events('hold')][-1])
+        finally:
+            stop_nodes(procs)
