@@ -9,10 +9,13 @@ own processes with the test's secret; the probe drives their real lifecycle_msgs
 
 import subprocess
 
+from airspring_msgs.msg import LimitEvent
 from lifecycle_msgs.msg import State, Transition
 
+from airspring_core import topology
 from airspring_integrator import operator_requests as ops
 from airspring_integrator.processes import executable
+from airspring_ros import qos
 from rostest import call, lifecycle, ros_node, spin_until
 from test_hw_bridge import DeviceSim
 from test_rig_interlock import secret, start_bridges, start_nodes, stop_nodes  # noqa: F401
@@ -32,7 +35,8 @@ def held_until_the_operator_activates(node, ex, tmp_path, signer, path, log, nam
     :param hold: the machine's hold coil as last written (None: no machine)
     """
     transition, state = lifecycle(node, ex, name)
-    assert state() == State.PRIMARY_STATE_ACTIVE  # its own autostart, with the secret
+    # its own autostart, with the secret (the bridge's, once it has connected to the device)
+    assert spin_until(ex, lambda: state() == State.PRIMARY_STATE_ACTIVE, 30.0)
     assert hold() in (None, False)
     assert transition(Transition.TRANSITION_DEACTIVATE)
     assert state() == State.PRIMARY_STATE_INACTIVE
@@ -86,8 +90,22 @@ def test_a_held_hw_rig_is_released_only_by_the_operators_tagged_request(tmp_path
         procs = start_bridges(tmp_path, path, dev)
         try:
             with ros_node('lifecycle_manager') as (node, ex):
+                events = []
+                node.create_subscription(LimitEvent, topology.LIMIT_EVENT, events.append,
+                                         qos(topology.LATCHED_QOS))
                 held_until_the_operator_activates(
                     node, ex, tmp_path, signer, path, tmp_path / 'airspring_hw_bridge-rig.log',
                     hold=lambda: [e['value'] for e in dev.events('hold')][-1])
+                assert spin_until(ex, lambda: any('replayed' in e.reason for e in events),
+                                  10.0), [e.reason for e in events]
         finally:
             stop_nodes(procs)
+    # Each refusal is the bridge's LimitEvent (REPORT), counted: the ChangeState activate
+    # first, then the requests (the first re-sent until answered, each refused and counted).
+    mine = [e for e in events if e.node == 'rig']
+    assert {(e.limit, e.action) for e in mine} == {('authentication', LimitEvent.ACTION_REPORT)}
+    assert mine[0].reason.startswith('rig: activate refused: with the test\'s secret only the '
+                                     'node itself'), mine[0].reason
+    assert [e.rejected_messages for e in mine] == list(range(1, len(mine) + 1))
+    assert [e.reason for e in mine[-2:]] == ['rig: activate refused: bad tag', mine[-1].reason]
+    assert mine[-1].reason.endswith('(a replayed request)')

@@ -157,6 +157,16 @@ class _Refusals:
         topology.ACTIVATE, fully qualified), counted."""
         return self._counted(requests.refusal(service, request, step, self.rejected, now_ns))
 
+    def activation_refusal(self, service: str, step: int) -> Refusal:
+        """The refusal of a lifecycle ChangeState 'activate' of this node with the test's secret
+        (only its autostart or an operator's request to `service`, its topology.ACTIVATE, fully
+        qualified, may activate it), counted."""
+        return self._counted(Refusal(
+            self.node, int(step), AUTHENTICATION, math.nan, math.nan, ACTION_REPORT,
+            f'{self.node}: activate refused: with the test\'s secret only the node itself or an '
+            f'operator\'s tagged request to {service} activates it (airspring operator activate)',
+            self.rejected + 1))
+
     def _counted(self, refusal: Optional[Refusal]) -> Optional[Refusal]:
         if refusal is not None:
             self.rejected += 1

@@ -265,7 +265,8 @@ def valve_arguments(cfg: Mapping) -> dict:
 # The lifecycle of the rig-side nodes, sim and hardware alike.
 LIFECYCLE_PARAMETERS = (
     Param('autostart_lifecycle', True, '', 'the rig-side nodes (sim and hardware) configure and '
-          'activate themselves at start (no lifecycle manager needed)'),
+          'activate themselves at start (no lifecycle manager needed; with the test\'s secret a '
+          'node that does not is activated by `airspring operator activate` only)'),
 )
 
 # The hardware bridge (airspring_hw_bridge rig and pressure_controller): where the devices are and

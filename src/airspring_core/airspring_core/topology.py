@@ -35,10 +35,16 @@ OPERATOR_REQUEST_TYPE = 'airspring_msgs/srv/OperatorRequest_Request'
 ACTIVATE = '~/activate'
 
 
+def node_service(node: str, service: str = ACTIVATE) -> str:
+    """Node-private `service` ('~/activate') of node `node` ('rig', 'fl/rig') as a name relative
+    to the caller's namespace: 'fl/rig/activate'."""
+    return f'{node}/{service[2:]}'
+
+
 def authorized(service: str) -> bool:
     """Whether an operator's request to `service` (a relative name: 'resume_test',
     'fl/rig/activate') is an OperatorRequest, tagged under the test's secret."""
-    return service in AUTHORIZED_SERVICES or service.rsplit('/', 1)[-1] == ACTIVATE[2:]
+    return service in AUTHORIZED_SERVICES or service.endswith(node_service(''))
 
 
 STATUS = 'status'

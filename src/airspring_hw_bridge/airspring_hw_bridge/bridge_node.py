@@ -145,10 +145,8 @@ class BridgeNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        refused = self._activation.refusal()
-        if refused:  # a ChangeState 'activate' with the test's secret: the machine stays held
-            self.get_logger().error(refused)  # (`failure` keeps the device's last one)
-            return TransitionCallbackReturn.FAILURE
+        if self._activation.refused():  # a ChangeState 'activate' with the test's secret
+            return TransitionCallbackReturn.FAILURE  # (the machine stays held)
         try:
             self.on_device_active()
         except DeviceError as exc:

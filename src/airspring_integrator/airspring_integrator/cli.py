@@ -649,7 +649,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser('operator', help='start, pause, resume or abort a running test (the '
                        'integrator\'s services), or activate a held rig-side node (start, '
                        'resume and activate need the test\'s secret)')
-    from airspring_integrator.operator_requests import SERVICES as OPERATOR_ACTIONS
+    from airspring_integrator.operator_requests import ACTIONS as OPERATOR_ACTIONS
     p.add_argument('action', choices=sorted(OPERATOR_ACTIONS),
                    help='start and resume let the test move: with the test\'s secret they are '
                    'tagged, and the integrator refuses them untagged; pause and abort only halt '
@@ -663,7 +663,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--node', metavar='NODE', help='for activate: the rig-side node (rig, '
                    'pressure_controller, bellows; fl/rig for a corner\'s)')
     p.add_argument('--timeout', type=float, default=10.0, metavar='S',
-                   help='how long to wait for the integrator [s] (default 10)')
+                   help='how long to wait for the integrator (or the node) [s] (default 10)')
     p.set_defaults(func=cmd_operator)
 
     p = sub.add_parser('device-sim', help='Modbus TCP simulator of the test machine and the '

@@ -17,16 +17,13 @@ from typing import Optional, Tuple
 
 from airspring_core import topology
 
-# What each action calls: the integrator's service; 'activate' calls a node's (`node_service`).
+# What each action calls: the integrator's service. ('activate' calls a node's: `node_service`.)
 SERVICES = {'start': topology.START_TEST, 'pause': topology.PAUSE_TEST,
-            'resume': topology.RESUME_TEST, 'abort': topology.ABORT_TEST,
-            'activate': topology.ACTIVATE}
+            'resume': topology.RESUME_TEST, 'abort': topology.ABORT_TEST}
+ACTIONS = (*SERVICES, 'activate')
 
 
-def node_service(node: str) -> str:
-    """The activate service of rig-side node `node` ('rig', 'fl/rig'), relative to the
-    caller's namespace."""
-    return f'{node}/{topology.ACTIVATE[2:]}'
+node_service = topology.node_service  # a rig-side node's activate, relative: 'fl/rig/activate'
 
 
 def service_type(name: str):

@@ -233,7 +233,7 @@ class OperatorActivation:
     service (airspring_msgs/srv/OperatorRequest: the test's id, a fresh nonce and the tag for the
     service's fully qualified name, checked by airspring_core.interlock.OperatorRequests;
     `airspring operator activate NODE`). A lifecycle ChangeState 'activate' is then refused
-    (`refusal`, which the node's on_activate returns FAILURE with): a machine held by
+    (`refused`, when the node's on_activate returns FAILURE): a machine held by
     deactivating its node is not released by whoever else is on the ROS domain. Deactivating
     stays open to anyone, as a stop does. Without the secret ChangeState activates as before.
 
@@ -264,13 +264,13 @@ class OperatorActivation:
         """The fully qualified name of the node's activate service ('/fl/rig/activate')."""
         return self._service.service_name
 
-    def refusal(self) -> str:
-        """'' when the activation under way may go on; else why it is refused."""
+    def refused(self) -> bool:
+        """False when the activation under way may go on; else True, and its refusal (counted)
+        is reported."""
         if self._requests.signer is None or self._own:
-            return ''
-        return (f'{self._node.get_name()}: activate refused: with the test\'s secret only the '
-                f'node itself or an operator\'s tagged request to {self.service} activates it '
-                '(airspring operator activate)')
+            return False
+        self._report(self._refusals.activation_refusal(self.service, self._step()))
+        return True
 
     def own(self, transition: Callable):
         """`transition()` (the node's trigger_activate), as the node's own: allowed."""

@@ -23,7 +23,8 @@ bridge's nodes do, so both backends are brought up alike:
 Parameters are declared and checked at construction (a bad one ends the process with exit code
 2, as before). With `autostart_lifecycle` (default true) the node configures and activates itself
 before it is spun, so `airspring run` and `--compose` need no lifecycle manager; with false it
-waits, unconfigured, for lifecycle_msgs ChangeState requests.
+waits, unconfigured, for lifecycle_msgs ChangeState requests (with the test's secret its
+activate then comes from `airspring operator activate` only).
 """
 
 import functools
@@ -33,7 +34,7 @@ from airspring_core import interlock, topology
 from airspring_core.parameters import LIFECYCLE_PARAMETERS
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
-from airspring_ros import MatchReport, OperatorActivation, declare, qos
+from airspring_ros import MatchReport, OperatorActivation, declare, publish_refusal, qos
 
 
 class SimLifecycleNode(LifecycleNode):
@@ -126,10 +127,8 @@ class SimLifecycleNode(LifecycleNode):
         self._activation = OperatorActivation(
             self, topology.ACTIVATE, refusals,
             interlock.OperatorRequests(self.get_name(), refusals.signer),
-            lambda: 0,  # (a sim node keeps no step of the test's while inactive)
-            # (its lifecycle LimitEvent writer is disabled while it is inactive)
-            lambda refusal: self.get_logger().warn(
-                f'{refusal.reason} ({refusal.rejected_messages} refused so far)'))
+            lambda: 0,  # (the step a refusal names: the request is of no step)
+            self._report_refusal)
         if not self.cfg['autostart_lifecycle']:
             self.get_logger().info('unconfigured: waiting for configure/activate')
             return
@@ -137,6 +136,15 @@ class SimLifecycleNode(LifecycleNode):
             raise ValueError(self._refused or f'{self.get_name()}: configure failed')
         if self._activation.own(self.trigger_activate) != TransitionCallbackReturn.SUCCESS:
             raise ValueError(self.failure or f'{self.get_name()}: activate failed')
+
+    def _report_refusal(self, refusal) -> None:
+        """A refused request to activate: a LimitEvent while the node is active (its lifecycle
+        LimitEvent writer is disabled while it is not), logged either way."""
+        if self.active:
+            publish_refusal(self, self._limit_pub, refusal)
+        else:
+            self.get_logger().warn(f'{refusal.reason} ({refusal.rejected_messages} refused so '
+                                   'far)')
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         try:
@@ -152,10 +160,8 @@ class SimLifecycleNode(LifecycleNode):
         return super().on_configure(state)
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        refused = self._activation.refusal()
-        if refused:  # a ChangeState 'activate' with the test's secret: the node stays held
-            self.get_logger().error(refused)
-            return TransitionCallbackReturn.FAILURE
+        if self._activation.refused():  # a ChangeState 'activate' with the test's secret
+            return TransitionCallbackReturn.FAILURE  # (it stays held)
         self.inputs()
         self.active = True
         self.get_logger().info('active: serving commands')
