@@ -175,6 +175,8 @@ def tag_bytes(tag) -> bytes:
     """A message's tag field (bytes, list or numpy uint8 array) as bytes."""
     if isinstance(tag, np.ndarray) and tag.dtype == np.uint8 and tag.ndim == 1:
         return tag.tobytes()  # (a received message's field: the same bytes, at once)
+    if isinstance(tag, bytes):
+        return tag  # (as the recorder reads it from the CDR bytes)
     return bytes(bytearray(int(b) & 0xFF for b in tag))
 
 

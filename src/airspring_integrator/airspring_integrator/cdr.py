@@ -14,6 +14,7 @@ test's id and frame ids do not change, a status's reason rarely).
 
 import re
 import struct
+from types import SimpleNamespace
 from typing import Callable, Dict, Optional
 
 ENCAPSULATION = b'\x00\x01\x00\x00'  # plain CDR, little-endian
@@ -103,7 +104,62 @@ class Encoder:
         return struct.Struct(''.join(fmt))
 
 
+class Decoder:
+    """`decode(data)`: the fields of a message of one flat type from its CDR bytes, as a
+    SimpleNamespace with the message's attribute names (`header.stamp.sec`, a uint8 array as
+    bytes), or None when the bytes are not plain little-endian CDR of the type (the caller then
+    uses rclpy's deserializer). For the recorder's check of a tag: rclpy's deserialization of
+    a tagged step message costs 17-32 µs, several a step."""
+
+    def __init__(self, fields: Dict[str, str]):
+        self._fields = Encoder(fields)._fields  # (ValueError for a type that is not flat)
+
+    def decode(self, data: bytes):
+        if data[:4] != ENCAPSULATION:
+            return None
+        out = SimpleNamespace()
+        at = 0  # offset in the payload (after the encapsulation)
+        view = memoryview(data)[4:]
+        try:
+            for name, kind in self._fields:
+                if kind == 'std_msgs/Header':
+                    at += -at % 4
+                    sec, nanosec = struct.unpack_from('<iI', view, at)
+                    at += 8
+                    frame_id, at = _string(view, at)
+                    value = SimpleNamespace(stamp=SimpleNamespace(sec=sec, nanosec=nanosec),
+                                            frame_id=frame_id)
+                elif kind == 'string':
+                    value, at = _string(view, at)
+                elif isinstance(kind, int):
+                    value = bytes(view[at:at + kind])
+                    if len(value) != kind:
+                        return None
+                    at += kind
+                else:
+                    code, size = PRIMITIVES[kind]
+                    at += -at % size
+                    value, = struct.unpack_from('<' + code, view, at)
+                    at += size
+                setattr(out, name, value)
+        except (struct.error, UnicodeDecodeError, ValueError):
+            return None
+        return out
+
+
+def _string(view, at: int):
+    """A CDR string at payload offset `at`: (its text, the offset after it)."""
+    at += -at % 4
+    n, = struct.unpack_from('<I', view, at)
+    at += 4
+    raw = bytes(view[at:at + n])
+    if n == 0 or len(raw) != n or raw[-1] != 0:
+        raise ValueError('not a CDR string')
+    return raw[:-1].decode('utf-8'), at + n
+
+
 _ENCODERS: Dict[type, Optional[Encoder]] = {}
+_DECODERS: Dict[type, Optional[Decoder]] = {}
 
 
 def encoder(cls) -> Optional[Encoder]:
@@ -114,6 +170,26 @@ def encoder(cls) -> Optional[Encoder]:
         except ValueError:
             _ENCODERS[cls] = None
     return _ENCODERS[cls]
+
+
+def reader(cls) -> Callable[[bytes], object]:
+    """The fastest reading of the fields of messages of class `cls` from their CDR bytes: its
+    Decoder, else (not flat, or bytes it cannot read) rclpy's deserialization."""
+    from rclpy.serialization import deserialize_message
+    if cls not in _DECODERS:
+        try:
+            _DECODERS[cls] = Decoder(cls.get_fields_and_field_types())
+        except ValueError:
+            _DECODERS[cls] = None
+    dec = _DECODERS[cls]
+    if dec is None:
+        return lambda data: deserialize_message(data, cls)
+    decode = dec.decode
+
+    def read(data: bytes):
+        msg = decode(data)
+        return deserialize_message(data, cls) if msg is None else msg
+    return read
 
 
 def serializer(cls) -> Callable[[object], bytes]:

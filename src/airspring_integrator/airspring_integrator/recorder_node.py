@@ -176,7 +176,8 @@ class Recorder(Node):
         is_status = name == STATUS
         is_parameters = name == TEST_PARAMETERS
         signed = self._signer is not None and name in SIGNED_TOPICS
-        cls = message_class(type_name) if signed else None
+        # (the fields a tag covers, read from the bytes: cdr.reader, faster than rclpy's)
+        read = cdr.reader(message_class(type_name)) if signed else None
         # The step's own messages wait for its status (one commit per step); a status, a limit
         # event and the parameters are committed at once.
         commit_now = name in (STATUS, topology.LIMIT_EVENT, TEST_PARAMETERS)
@@ -200,8 +201,7 @@ class Recorder(Node):
             if self.failed is not None:
                 return False
             where = topic
-            if signed and msg is None and self._signer.check(
-                    type_name, topic, deserialize_message(data, cls)):
+            if signed and msg is None and self._signer.check(type_name, topic, read(data)):
                 where = topic + REJECTED_SUFFIX
                 self.rejected += 1
             try:

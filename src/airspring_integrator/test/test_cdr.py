@@ -169,3 +169,44 @@ def test_the_lengths_are_those_dds_delivers():
     finally:
         for c in contexts:
             rclpy.try_shutdown(context=c)
+
+
+@pytest.mark.parametrize('type_name', TYPES)
+def test_the_decoder_reads_rclpys_bytes_as_rclpys_deserializer_does(type_name):
+    # The recorder checks a tag on the fields `cdr.reader` reads from the bytes DDS delivered.
+    cls = message_class(type_name)
+    read = cdr.reader(cls)
+    rng = random.Random('decode ' + type_name)
+    for _ in range(300):
+        data = serialize_message(random_message(cls, rng))  # rclpy's bytes, padding and all
+        got, want = read(data), deserialize_message(data, cls)
+        assert not isinstance(got, cls)  # (read by the decoder, not by rclpy)
+        for name, kind in cls.get_fields_and_field_types().items():
+            x, y = getattr(got, name), getattr(want, name)
+            if kind == 'std_msgs/Header':
+                assert (x.stamp.sec, x.stamp.nanosec, x.frame_id) == \
+                    (y.stamp.sec, y.stamp.nanosec, y.frame_id)
+            elif kind == 'uint8[32]':
+                assert x == y.tobytes()
+            elif isinstance(y, float) and math.isnan(y):
+                assert math.isnan(x)
+            else:
+                assert x == y and type(x) is type(y), (name, x, y)
+
+
+def test_the_recorders_tag_check_on_decoded_bytes_is_the_check_on_the_message():
+    from airspring_core import auth
+    signer = auth.Signer(auth.new_credentials())
+    type_name = 'airspring_msgs/msg/ReactionMeasurement'
+    cls = message_class(type_name)
+    read = cdr.reader(cls)
+    good = serialize_message(signer.sign(type_name, '/reaction', cls(step=7, force=12.5)))
+    forged = bytearray(good)
+    forged[4 + 32 + 6] ^= 1  # a bit of the force (payload offset 32: after the step, the stroke)
+    for data, why in ((good, ''), (bytes(forged), 'bad tag')):
+        assert signer.check(type_name, '/reaction', read(data)) == why
+        assert signer.check(type_name, '/reaction', deserialize_message(data, cls)) == why
+    assert signer.check(type_name, '/pressure', read(good)) == 'bad tag'
+    # Bytes the decoder cannot read (cut short, another encapsulation) go to rclpy's reader.
+    assert cdr.Decoder(cls.get_fields_and_field_types()).decode(good[:-5]) is None
+    assert cdr.Decoder(cls.get_fields_and_field_types()).decode(b'\x00\x00' + good[2:]) is None
