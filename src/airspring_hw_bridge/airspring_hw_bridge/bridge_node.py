@@ -5,8 +5,9 @@ connect and verify the device (FAILURE with the reason when it is absent or not 
 take moves again and start serving commands; deactivate = stop serving and hold; cleanup /
 shutdown = release the device. With the test's secret only the node's autostart or an
 operator's tagged request to its `~/activate` service activates it
-(airspring_ros.OperatorActivation): a ChangeState 'activate' fails, and the machine stays held. With `autostart_lifecycle` (default true) the node configures and
-activates itself at start, so `airspring run --backend hw` needs no lifecycle manager; configure
+(airspring_ros.OperatorActivation): a ChangeState 'activate' fails, and the machine stays
+held. With `autostart_lifecycle` (default true) the node configures and activates itself at
+start, so `airspring run --backend hw` needs no lifecycle manager; configure
 is retried each second for `hw.connect_timeout` (a device switched on after the bridge), then the
 process ends with exit code 1 and the reason in the log.
 

@@ -224,6 +224,11 @@ def publish_refusal(node, publisher, refusal) -> None:
     msg = LimitEvent(**refusal.event_fields())
     msg.header.stamp = header_stamp(node.get_clock())
     publisher.publish(msg)
+    log_refusal(node, refusal)
+
+
+def log_refusal(node, refusal) -> None:
+    """Log an interlock refusal with the node's count so far (what `publish_refusal` logs)."""
     node.get_logger().warn(f'{refusal.reason} ({refusal.rejected_messages} refused so far)')
 
 

@@ -34,7 +34,8 @@ from airspring_core import interlock, topology
 from airspring_core.parameters import LIFECYCLE_PARAMETERS
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
-from airspring_ros import MatchReport, OperatorActivation, declare, publish_refusal, qos
+from airspring_ros import (MatchReport, OperatorActivation, declare, log_refusal,
+                           publish_refusal, qos)
 
 
 class SimLifecycleNode(LifecycleNode):
@@ -143,8 +144,7 @@ class SimLifecycleNode(LifecycleNode):
         if self.active:
             publish_refusal(self, self._limit_pub, refusal)
         else:
-            self.get_logger().warn(f'{refusal.reason} ({refusal.rejected_messages} refused so '
-                                   'far)')
+            log_refusal(self, refusal)
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         try:
