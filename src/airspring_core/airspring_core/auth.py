@@ -188,7 +188,9 @@ class Signer:
 
     def __init__(self, credentials: Credentials):
         self.test_id = credentials.test_id
-        self._secret = credentials.secret
+        # HMAC-SHA256 keyed once: each tag copies this state (the key's two padded blocks
+        # already hashed) and hashes the message only, the same tag as hmac.digest's.
+        self._keyed = hmac.new(credentials.secret, digestmod=hashlib.sha256)
         self._layouts = {}  # (type name, topic) -> _Layout under this test's id
 
     def canonical(self, type_name: str, topic: str, msg) -> bytes:
@@ -201,8 +203,9 @@ class Signer:
 
     def tag(self, type_name: str, topic: str, msg) -> bytes:
         """HMAC-SHA256 of `msg`'s canonical bytes on `topic` under this test's id (32 bytes)."""
-        # (hmac.digest: the one-shot form, the same tag as hmac.new(...).digest(), in C)
-        return hmac.digest(self._secret, self.canonical(type_name, topic, msg), 'sha256')
+        mac = self._keyed.copy()
+        mac.update(self.canonical(type_name, topic, msg))
+        return mac.digest()
 
     def sign(self, type_name: str, topic: str, msg):
         """Set `msg.test_id` and `msg.tag` for publication on `topic` (fully qualified);
