@@ -80,6 +80,25 @@ def test_a_held_sim_rig_is_released_only_by_the_operators_tagged_request(tmp_pat
         with ros_node('lifecycle_manager') as (node, ex):
             held_until_the_operator_activates(node, ex, tmp_path, signer, path,
                                               tmp_path / 'airspring_rig_sim-rig.log')
+        captured = ops.request('rig/activate', '/rig/activate', signer)  # (a stranger's copy)
+    finally:
+        stop_nodes(procs)
+    # The rig started again (as `airspring run` restarts a crashed node) and held: the copy,
+    # fresh by the clock but signed before this process started, does not release it.
+    procs = start_nodes(tmp_path, path, (('airspring_rig_sim', 'rig'),))
+    try:
+        with ros_node('lifecycle_manager') as (node, ex):
+            transition, state = lifecycle(node, ex, 'rig')
+            assert spin_until(ex, lambda: state() == State.PRIMARY_STATE_ACTIVE, 30.0)
+            assert transition(Transition.TRANSITION_DEACTIVATE)
+            client = node.create_client(ops.service_type('rig/activate'), 'rig/activate')
+            assert client.wait_for_service(timeout_sec=20.0)
+            answer = call(ex, client, captured, resend=2.0)
+            assert not answer.success and answer.message.startswith(
+                f'rig: activate refused: nonce {captured.nonce} was signed ') and \
+                answer.message.endswith(' before this node started (a request to an earlier '
+                                        'process, replayed)'), answer.message
+            assert state() == State.PRIMARY_STATE_INACTIVE
     finally:
         stop_nodes(procs)
 

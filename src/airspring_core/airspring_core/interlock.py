@@ -343,17 +343,23 @@ class OperatorRequests:
     a rig-side node's activate (topology.ACTIVATE).
 
     With the test's signer, a request is taken only with the test's id and a valid tag for the
-    service's fully qualified name, and a nonce newer than every one taken before and within
-    `max_age` of this node's clock (a captured request cannot be replayed, to this integrator or
-    to a restarted one). A validly tagged request refused because its nonce is ahead of that
-    window is remembered: it is refused again when this clock comes to it (the operator was told
-    it was refused). Without a signer every request is taken.
+    service's fully qualified name, and a nonce newer than every one taken before, newer than
+    `since_ns` and within `max_age` of this node's clock (a captured request cannot be replayed,
+    to this node or to a restarted one: a restarted process has taken none, but a request signed
+    before it started was meant for another). A validly tagged request refused because its nonce
+    is ahead of that window is remembered: it is refused again when this clock comes to it (the
+    operator was told it was refused). Without a signer every request is taken.
+
+    :param since_ns: this node's clock [ns] when the process started (airspring_ros.now_ns):
+        a request signed before it is refused as replayed
     """
 
-    def __init__(self, node: str, signer: Optional[Signer], max_age: float = OPERATOR_MAX_AGE):
+    def __init__(self, node: str, signer: Optional[Signer], max_age: float = OPERATOR_MAX_AGE,
+                 since_ns: int = 0):
         self.node = node
         self.signer = signer
         self.max_age = max_age
+        self.since_ns = int(since_ns)
         self.last_nonce = 0  # the nonce of the last request taken
         self.ahead = set()  # nonces of tagged requests refused as ahead of the window
 
@@ -369,6 +375,9 @@ class OperatorRequests:
         if not why and nonce <= self.last_nonce:
             why = (f'nonce {nonce} is not newer than the last one taken, {self.last_nonce} '
                    '(a replayed request)')
+        elif not why and nonce <= self.since_ns:
+            why = (f'nonce {nonce} was signed {(self.since_ns - nonce) / 1e9:.3g} s before this '
+                   'node started (a request to an earlier process, replayed)')
         elif not why and nonce in self.ahead:
             why = f'nonce {nonce} was refused before (a replayed request)'
         elif not why and abs(now_ns - nonce) > self.max_age * 1e9:

@@ -279,6 +279,28 @@ def test_an_operator_request_is_taken_once_fresh_and_tagged_for_its_service():
     assert gate.refusal('/resume_test', request(later - 5, signer), 50, 0, later) is None
 
 
+def test_a_request_signed_before_the_node_started_is_refused_as_replayed():
+    # A restarted process has taken no request yet: one captured from its predecessor, still
+    # within the 60 s window, is refused because it was signed before this process started.
+    signer = auth.Signer(auth.new_credentials())
+    started = NOW - 1_000_000_000
+    gate = il.OperatorRequests('rig', signer, since_ns=started)
+    captured = request(started - 2_500_000_000, signer, '/rig/activate')
+    r = gate.refusal('/rig/activate', captured, 0, 4, NOW)
+    assert (r.limit, r.action, r.rejected_messages) == (il.AUTHENTICATION, il.ACTION_REPORT, 5)
+    assert r.reason == (f'rig: activate refused: nonce {started - 2_500_000_000} was signed '
+                        '2.5 s before this node started (a request to an earlier process, '
+                        'replayed)')
+    assert gate.last_nonce == 0
+    # Without the floor (a process that started before it was signed) the same one is taken.
+    assert il.OperatorRequests('rig', signer).refusal('/rig/activate', captured, 0, 0,
+                                                      NOW) is None
+    # One signed after the start is taken, the first of this process.
+    fresh = request(started + 1, signer, '/rig/activate')
+    assert gate.refusal('/rig/activate', fresh, 0, 5, NOW) is None
+    assert gate.last_nonce == started + 1
+
+
 def test_without_the_secret_every_operator_request_is_taken():
     gate = il.OperatorRequests('integrator', None)
     for nonce in (5, 5, 0):

@@ -88,7 +88,8 @@ class BridgeNode(LifecycleNode):
         # deactivation.
         self._activation = OperatorActivation(
             self, topology.ACTIVATE, self.interlock,
-            interlock.OperatorRequests(name, self.interlock.signer),
+            interlock.OperatorRequests(name, self.interlock.signer,
+                                       since_ns=time.time_ns()),
             lambda: 0 if self._gate.last is None else self._gate.last,
             lambda refusal: publish_refusal(self, self._limit_pub, refusal))
         self._deactivate_requested = False

@@ -162,7 +162,9 @@ class IntegratorNode(Node):
                                  qos(topology.LATCHED_QOS))
         self.create_subscription(String, topology.RECORDER_RECEIPTS, self._on_receipts,
                                  qos(topology.PARAMETERS_QOS))
-        self._operator = interlock.OperatorRequests(self.get_name(), self._signer)
+        # (a request signed before this process started was meant for another: refused)
+        self._operator = interlock.OperatorRequests(self.get_name(), self._signer,
+                                                    since_ns=time.time_ns())
         self._start_srv = self.create_service(OperatorRequest, topology.START_TEST,
                                               self._srv_start)
         self.create_service(Trigger, topology.PAUSE_TEST, self._srv_pause)

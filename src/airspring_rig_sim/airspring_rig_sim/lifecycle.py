@@ -28,6 +28,7 @@ activate then comes from `airspring operator activate` only).
 """
 
 import functools
+import time
 from typing import Callable, List
 
 from airspring_core import interlock, topology
@@ -127,7 +128,8 @@ class SimLifecycleNode(LifecycleNode):
         """
         self._activation = OperatorActivation(
             self, topology.ACTIVATE, refusals,
-            interlock.OperatorRequests(self.get_name(), refusals.signer),
+            interlock.OperatorRequests(self.get_name(), refusals.signer,
+                                       since_ns=time.time_ns()),
             lambda: 0,  # (the step a refusal names: the request is of no step)
             self._report_refusal)
         if not self.cfg['autostart_lifecycle']:
