@@ -210,6 +210,41 @@ def test_dropped_connection_reconnects_and_no_step_is_applied_twice(runs, tmp_pa
         assert summ[key] == clean[key], key
 
 
+def test_a_crashed_rig_bridge_is_started_again_and_checks_its_first_move(runs, tmp_path):
+    """`airspring run` starts a killed hardware rig bridge again with `restarted`
+    (run.RESTARTED): it reads the actuator and checks its first command's increment from
+    there, even a step 0's (tests/test_rig_interlock.py drives that check), and the test goes
+    on to the end with the result of a run without the crash."""
+    from test_recovery import AIRSPRING, children, cmdline, wait_for_progress
+
+    _, _, clean, _ = runs
+    with DeviceSim(tmp_path, 'slow:delay=0.004') as dev:
+        run = subprocess.Popen([AIRSPRING, 'run', '--case', CASE, '--backend', 'hw', '--json',
+                                '--set', f'hw.port={dev.port}', '--set', 'step_timeout=1'],
+                               cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+        wait_for_progress(run, 30)
+        rig = [p for p in children(run.pid) if '/lib/airspring_hw_bridge/rig ' in cmdline(p)]
+        assert len(rig) == 1
+        os.kill(rig[0], signal.SIGKILL)
+        stdout, stderr = run.communicate(timeout=180)
+        moves = [e['step'] for e in dev.moves()]
+    assert run.returncode == 0, stderr
+    assert 'rig exited with code -9; restarting it (1/3)' in stderr
+    summary = json.loads(stdout)
+    assert summary['restarts'] == {'rig': 1} and summary['final_state'] == 'DONE'
+    assert summary['steps'] == STEPS
+    for key in ('peak_displacement', 'period'):
+        assert summary[key] == clean[key], key
+    log = (tmp_path / summary['run_dir'] / 'logs' / 'rig.log').read_text()
+    assert log.count('a first command after step 0 has its increment checked from') == 1, log
+    assert log.count('a first command has its increment checked from there') == 1, log
+    # Every step reached the device in order; the one in flight at the kill may have been
+    # applied again by the new session (its own sequence starts over).
+    assert sorted(set(moves)) == list(range(STEPS + 1)) and moves == sorted(moves)
+    assert len(moves) - len(set(moves)) <= 1
+
+
 def test_one_device_simulator_serves_two_tests_in_a_row(runs, tmp_path):
     """Two `airspring run --backend hw` on one `airspring device-sim`: each test has its own
     session, each starts at step 0, every step of each is applied once, in one Modbus request

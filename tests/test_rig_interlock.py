@@ -13,7 +13,7 @@ from airspring_msgs.msg import (DisplacementCommand, LimitEvent, PressureMeasure
                                 PressureSetpoint, ReactionMeasurement)
 
 from airspring_core import auth
-from airspring_integrator import config
+from airspring_integrator import config, run
 from airspring_integrator.processes import NodeProcess
 from airspring_core import topology
 from airspring_ros import qos
@@ -185,11 +185,11 @@ def test_sim_rig_and_pressure_controller_refuse_a_signed_over_limit_command(tmp_
     assert counts == [1, 1, 2, 3, 4]  # the rig's and the controller's own counts
 
 
-def start_bridges(tmp_path, secret_file, dev):
+def start_bridges(tmp_path, secret_file, dev, extra=()):
     """The hardware bridge's rig and pressure controller on device simulator `dev`."""
     return start_nodes(tmp_path, secret_file, (('airspring_hw_bridge', 'rig'),
                                                ('airspring_hw_bridge', 'pressure_controller')),
-                       extra=('-p', f'hw.port:={dev.port}'))
+                       extra=('-p', f'hw.port:={dev.port}', *extra))
 
 
 def test_hw_bridge_refuses_a_signed_over_limit_command(tmp_path, secret):
@@ -206,16 +206,21 @@ def test_hw_bridge_refuses_a_signed_over_limit_command(tmp_path, secret):
     assert counts == [1, 1, 2, 3, 4]
 
 
+@pytest.mark.parametrize('step,extra', [(7, ()), (0, ('-p', run.RESTARTED))],
+                         ids=['step-7', 'step-0-restarted'])
 def test_hw_bridge_checks_its_first_commands_increment_from_the_actuators_stroke(tmp_path,
-                                                                                 secret):
+                                                                                 secret, step,
+                                                                                 extra):
     """A bridge activated mid-test (restarted, or a --resume) takes the actuator's measured
     stroke as the start of its first increment: a first command 50 mm from where the machine
     stands (0 mm) is refused with a valid tag (10 mm allowed), one 4 mm away is applied. The
     device never sees the refused one (before, a first command was checked against
-    max_stroke only, and the 50 mm move was applied)."""
+    max_stroke only, and the 50 mm move was applied). A bridge that `airspring run` starts
+    again after a crash (`restarted`, run.RESTARTED) checks a step 0 so too: a captured copy of
+    the test's first command, which a new test's bridge takes as the move to the start."""
     signer, path = secret
     with DeviceSim(tmp_path) as dev:
-        procs = start_bridges(tmp_path, path, dev)
+        procs = start_bridges(tmp_path, path, dev, extra)
         try:
             with ros_node('bypass') as (node, ex):
                 events, reactions = [], {}
@@ -225,28 +230,29 @@ def test_hw_bridge_checks_its_first_commands_increment_from_the_actuators_stroke
                                          lambda m: reactions.setdefault(m.step, m),
                                          qos(topology.STEP_QOS))
                 cmd, sp = command_publishers(node, ex)
-                sp.publish(setpoint(signer, 7, 2.0e5))
+                sp.publish(setpoint(signer, step, 2.0e5))
                 for _ in range(30):  # re-sent until the rig's LimitEvent writer has matched
-                    cmd.publish(command(signer, 7, 0.05))
+                    cmd.publish(command(signer, step, 0.05))
                     if spin_until(ex, lambda: events, 2.0):
                         break
                 e = events[0]
                 assert (e.node, e.limit, e.action, e.step) == (
-                    'rig', 'max_stroke_increment', LimitEvent.ACTION_HOLD, 7)
+                    'rig', 'max_stroke_increment', LimitEvent.ACTION_HOLD, step)
                 assert e.value == pytest.approx(0.05) and e.threshold == 0.01
                 assert e.reason.endswith('max_stroke_increment exceeded: 0.05 m > 0.01 m from '
                                          'the measured stroke 0 m'), e.reason
                 for _ in range(15):  # both re-sent, as the watchdog does: the rig waits for
                     # the step's pressure, which may have gone out before it had matched it
-                    sp.publish(setpoint(signer, 7, 2.0e5))
-                    cmd.publish(command(signer, 7, 0.004))
-                    if spin_until(ex, lambda: 7 in reactions, 2.0):
+                    sp.publish(setpoint(signer, step, 2.0e5))
+                    cmd.publish(command(signer, step, 0.004))
+                    if spin_until(ex, lambda: step in reactions, 2.0):
                         break
-                assert 7 in reactions and reactions[7].stroke == pytest.approx(0.004, abs=1e-6)
+                assert step in reactions
+                assert reactions[step].stroke == pytest.approx(0.004, abs=1e-6)
         finally:
             stop_nodes(procs)
         moves = [(m['step'], m['stroke']) for m in dev.moves()]
-        assert [step for step, _ in moves] == [7]  # (a float32 register: 0.004 to 2e-10 m)
+        assert [s for s, _ in moves] == [step]  # (a float32 register: 0.004 to 2e-10 m)
         assert moves[0][1] == pytest.approx(0.004, abs=1e-9)
 
 

@@ -202,8 +202,12 @@ class Interlock(_Refusals):
         # not step 0 (a node that came into a test under way: restarted, or a --resume): the
         # hardware rig's actuator stroke, read when it is activated. None: not checked (a
         # simulated actuator, which starts where the test says). A new test's step 0 moves the
-        # actuator to the test's start, checked against max_stroke only, as before.
+        # actuator to the test's start, checked against max_stroke only, as before; unless
+        # `restarted`: the node came back after a crash within a test under way, where even a
+        # step 0 (a captured copy of the test's first command) is a move from the actuator's
+        # measured stroke.
         self.reference: Optional[float] = None
+        self.restarted = False
         self.rejected = 0   # messages refused: unauthenticated, foreign, or faulty
         # A set-point below 0 Pa gauge is refused unless this is set (a sealed bellows: no
         # regulator acts on the set-point).
@@ -259,7 +263,7 @@ class Interlock(_Refusals):
                 amount = abs(value)
             elif self.last is not None:
                 amount = abs(value - self.last[1])
-            elif self.reference is not None and step > 0:
+            elif self.reference is not None and (step > 0 or self.restarted):
                 amount = abs(value - self.reference)
                 since = f' from the measured {self.field} {self.reference:.6g} {unit}'
             else:

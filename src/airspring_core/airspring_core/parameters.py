@@ -296,6 +296,9 @@ HW_PARAMETERS = (
           'and the commanded stroke (following error)', low=0.0),
     Param('hw.wait_for_pressure', True, '', 'rig: read the force only once the pressure of the '
           'same step has been measured'),
+    Param('restarted', False, '', 'set by airspring run when it starts the node again after a '
+          'crash: the rig\'s first command, even a step 0, is a move from the actuator\'s '
+          'measured stroke, limited by max_stroke_increment'),
     *LIFECYCLE_PARAMETERS,
 )
 

@@ -157,6 +157,14 @@ def test_a_measured_reference_checks_the_first_commands_increment(rig):
     new_test = il.Interlock('rig', CMD, il.Limits.from_params(PARAMS))
     new_test.reference = 0.075
     assert new_test.check(cmd(0, 0.0)).kind == il.APPLY
+    # A node started again after a crash (`restarted`): a step 0 is a move from the actuator
+    # too (a captured copy of the test's first command, sent before the integrator's re-send).
+    again = il.Interlock('rig', CMD, il.Limits.from_params(PARAMS))
+    again.reference, again.restarted = 0.075, True
+    v = again.check(cmd(0, 0.0))
+    assert v.kind == il.REFUSE and v.refusal.limit == 'max_stroke_increment'
+    assert v.refusal.value == pytest.approx(0.075) and again.last is None
+    assert again.check(cmd(0, 0.07)).kind == il.APPLY  # (5 mm from where the actuator is)
 
 
 def test_an_answer_without_the_tests_tag_is_refused_and_a_signed_one_taken():

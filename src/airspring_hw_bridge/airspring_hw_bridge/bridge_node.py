@@ -57,6 +57,7 @@ class BridgeNode(LifecycleNode):
         self.cfg = declare(self, (*HW_PARAMETERS, *SAFETY_PARAMETERS))
         self.interlock = interlock.for_node(name, self.command_type, self.cfg,
                                             self.resolve_topic_name)
+        self.interlock.restarted = self.cfg['restarted']
         if self.interlock.signer is None:
             self.get_logger().warn(interlock.UNAUTHENTICATED)
         self.finished = False

@@ -69,8 +69,10 @@ class HwRigNode(BridgeNode):
             stroke = self.driver.read_stroke()
             with self._lock:
                 self.interlock.reference = stroke
-            self.get_logger().info(f'actuator at {stroke:.6g} m: a first command after step 0 '
-                                   'has its increment checked from there')
+            first = 'a first command' if self.interlock.restarted else \
+                'a first command after step 0'
+            self.get_logger().info(f'actuator at {stroke:.6g} m: {first} has its increment '
+                                   'checked from there')
         self.driver.hold(False)
 
     def on_device_inactive(self) -> None:

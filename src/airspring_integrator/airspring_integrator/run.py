@@ -149,6 +149,8 @@ def replay_table(rec, path: pathlib.Path) -> pathlib.Path:
     return path
 
 
+# What a hardware bridge started again after a crash is told (parameters.HW_PARAMETERS).
+RESTARTED = 'restarted:=true'
 # How often `run` restarts a crashed rig-side node before it gives up.
 MAX_RESTARTS = 3
 
@@ -952,7 +954,10 @@ def _run_graph(params, backend, replayed, out, bag_path, lock, quiet, extra_env,
                           f'({n + 1}/{MAX_RESTARTS})', file=sys.stderr)
                     if plots_import is not None:
                         plots_import.join()  # (no fork while another thread imports)
-                    procs[i] = start(p.package, p.name, *p.restart_args, label=label)
+                    again = p.restart_args
+                    if p.package == 'airspring_hw_bridge' and RESTARTED not in again:
+                        again = (*again, '-p', RESTARTED)  # (its first move is from the stroke)
+                    procs[i] = start(p.package, p.name, *again, label=label)
                     procs.pop()  # start() appended it; it replaces the dead one in place
             # A node that refused its input since the last look (at most PROCESS_CHECK_PERIOD
             # before the integrator exited) is the test's failure too.
