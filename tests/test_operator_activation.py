@@ -18,7 +18,8 @@ from airspring_integrator.processes import executable
 from airspring_ros import qos
 from rostest import call, lifecycle, ros_node, spin_until
 from test_hw_bridge import DeviceSim
-from test_rig_interlock import secret, start_bridges, start_nodes, stop_nodes  # noqa: F401
+from test_rig_interlock import (command, command_publishers, secret, setpoint,  # noqa: F401
+                                start_bridges, start_nodes, stop_nodes)
 
 
 def operator(*args, cwd):
@@ -128,3 +129,53 @@ def test_a_held_hw_rig_is_released_only_by_the_operators_tagged_request(tmp_path
     assert [e.rejected_messages for e in mine] == list(range(1, len(mine) + 1))
     assert [e.reason for e in mine[-2:]] == ['rig: activate refused: bad tag', mine[-1].reason]
     assert mine[-1].reason.endswith('(a replayed request)')
+
+
+def test_a_flood_of_refusals_does_not_hide_the_bridges_device_failure_from_a_late_reader(
+        tmp_path, secret):
+    """The hardware bridge publishes a device failure (an ABORT) on a latched LimitEvent writer
+    of its own. A stranger's requests, each refused and published as a LimitEvent, then fill
+    the history of the other writer (10 deep) but cannot push the failure out of what a reader
+    that comes later gets (before, one writer held both: the failure was gone), as long as the
+    reader keeps all it is sent (topology.LATCHED_READER_QOS, the integrator's: a history of
+    10 keeps the newest ten of both writers' histories, refusals only)."""
+    signer, path = secret
+    with DeviceSim(tmp_path, 'nan:register=force,at_step=0') as dev:
+        procs = start_bridges(tmp_path, path, dev)
+        try:
+            with ros_node('integrator') as (node, ex):
+                transition, state = lifecycle(node, ex, 'rig')
+                assert spin_until(ex, lambda: state() == State.PRIMARY_STATE_ACTIVE, 30.0)
+                cmd, sp = command_publishers(node, ex)
+                for _ in range(30):  # re-sent as the watchdog does, until the rig fails
+                    sp.publish(setpoint(signer, 0, 2.0e5))
+                    cmd.publish(command(signer, 0, 0.0))
+                    if spin_until(ex, lambda: state() == State.PRIMARY_STATE_INACTIVE, 2.0):
+                        break
+                assert state() == State.PRIMARY_STATE_INACTIVE  # (it deactivated itself)
+            with ros_node('stranger') as (node, ex):
+                client = node.create_client(ops.service_type('rig/activate'), 'rig/activate')
+                assert client.wait_for_service(timeout_sec=20.0)
+                for n in range(12):
+                    answer = call(ex, client, ops.request('rig/activate', client.service_name),
+                                  resend=2.0 if n == 0 else None)
+                    assert (answer.success, answer.message) == (
+                        False, 'rig: activate refused: no test id (unauthenticated)')
+            with ros_node('late_reader') as (node, ex):
+                events = []
+                node.create_subscription(LimitEvent, topology.LIMIT_EVENT, events.append,
+                                         qos(topology.LATCHED_READER_QOS))
+
+                def rigs(limit):
+                    return [e for e in events if e.node == 'rig' and e.limit == limit]
+                assert spin_until(ex, lambda: rigs('device') and len(rigs('authentication'))
+                                  >= 10, 20.0), [(e.node, e.limit) for e in events]
+        finally:
+            stop_nodes(procs)
+    failure = rigs('device')
+    assert len(failure) == 1 and failure[0].action == LimitEvent.ACTION_ABORT
+    assert 'register force' in failure[0].reason and 'is not finite' in failure[0].reason
+    refused = rigs('authentication')
+    assert len(refused) == 10  # the other writer's whole history: refusals only
+    assert all(e.reason == 'rig: activate refused: no test id (unauthenticated)'
+               for e in refused)

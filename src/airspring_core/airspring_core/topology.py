@@ -122,6 +122,11 @@ STATUS_QOS = STEP_QOS
 # Limit events: reliable and transient-local (last 10), so a monitor or recorder that joins late
 # still learns why a test stopped.
 LATCHED_QOS = QosSpec('keep_last', 'reliable', 'transient_local', depth=10)
+# A reader of limit events keeps every one it is sent: a reader that joins late is sent each
+# writer's last 10 at once, which a history of 10 of its own would cut to the newest ten of all
+# (a hardware bridge's device failure, on its writer of its own, behind ten refusals on the
+# other one). KEEP_ALL here matches the writers' KEEP_LAST (history is not a compatibility rule).
+LATCHED_READER_QOS = QosSpec('keep_all', 'reliable', 'transient_local')
 # The test's parameters are published once, latched, for recorders.
 PARAMETERS_QOS = QosSpec('keep_last', 'reliable', 'transient_local', depth=1)
 

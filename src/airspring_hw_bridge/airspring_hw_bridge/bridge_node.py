@@ -16,8 +16,10 @@ from a one-slot mailbox, polls the device with a short period until it has finis
 reads and checks the measurement and publishes it; while idle it polls the device's status every
 `hw.heartbeat_period`, so a lost device is noticed between steps too. A `DeviceError` (the
 connection did not come back within `hw.reconnect_timeout`, a fault, a NaN or out-of-range
-value) ends the worker: the reason is logged, published as a LimitEvent (limit "device") and as
-TestStatus ABORTED (which stops the integrator), and the node deactivates itself.
+value) ends the worker: the reason is logged, published as a LimitEvent (limit "device", ABORT,
+which stops the integrator; on a latched writer of its own, so that no flood of refusals pushes
+it out of what a late reader gets) and as TestStatus ABORTED on the node's `status`, and the node
+deactivates itself.
 
 Every command first passes the node's own interlock (airspring_core.interlock: the test's limits
 with their policies, the step sequence, the test's tag): a refused one never reaches the device
@@ -80,6 +82,11 @@ class BridgeNode(LifecycleNode):
         self._status_pub = self.create_publisher(TestStatus, topology.STATUS, qos(topology.STATUS_QOS))
         self._limit_pub = self.create_publisher(LimitEvent, topology.LIMIT_EVENT,
                                                 qos(topology.LATCHED_QOS))
+        # A device failure goes out on a latched writer of its own: a late reader gets its own
+        # history, which nothing a stranger can cause is written to (a flood of refusals, on
+        # the writer above, would push it out of that one's).
+        self._failure_pub = self.create_publisher(LimitEvent, topology.LIMIT_EVENT,
+                                                  qos(topology.LATCHED_QOS))
         self._device_pub = self.create_publisher(String, DEVICE_TOPIC, qos(topology.LATCHED_QOS))
         # What its endpoints have matched, for the integrator's start (topology.MATCHED).
         self._match_report = MatchReport(self, topology.MATCH_REPORT,
@@ -331,7 +338,7 @@ class BridgeNode(LifecycleNode):
                            limit='device', value=math.nan, threshold=math.nan,
                            action=LimitEvent.ACTION_ABORT, reason=reason)
         event.header.stamp = header_stamp(self.get_clock())
-        self._limit_pub.publish(event)
+        self._failure_pub.publish(event)
         status = TestStatus(state=TestStatus.STATE_ABORTED, reason=reason,
                             ignored_messages=self.ignored)
         if answered is not None:

@@ -124,11 +124,12 @@ class IntegratorNode(Node):
                                                  qos(topology.STATUS_QOS))
         self._status_msg = TestStatus()
         self.create_subscription(LimitEvent, topology.LIMIT_EVENT, self._limit_callback(''),
-                                 qos(topology.LATCHED_QOS))
+                                 qos(topology.LATCHED_READER_QOS))
         for s in self._specimens:  # each specimen's rig-side refusals, in its namespace
             if s:
                 self.create_subscription(LimitEvent, topic(s, topology.LIMIT_EVENT),
-                                         self._limit_callback(s), qos(topology.LATCHED_QOS))
+                                         self._limit_callback(s),
+                                         qos(topology.LATCHED_READER_QOS))
         self._limit_pub = self.create_publisher(LimitEvent, topology.LIMIT_EVENT,
                                                 qos(topology.LATCHED_QOS))
         params_pub = self.create_publisher(String, topology.TEST_PARAMETERS, qos(topology.PARAMETERS_QOS))
