@@ -46,8 +46,33 @@ def parse_simulate(spec: str, sets: Sequence[str]) -> tuple:
     if not case:
         raise ValueError(f'--simulate expects CASE[:KEY=VALUE,...], got {spec!r}')
     params = config.test_parameters(case, list(sets) + own)
-    label = f'Newmark {params["case"] or case}' + (f' ({", ".join(own)})' if own else '')
+    scheme = SCHEME_LABELS.get(params['scheme'], params['scheme'])
+    label = f'{scheme} {params["case"] or case}' + (f' ({", ".join(own)})' if own else '')
     return label, params
+
+
+# How a curve's label names its integration scheme.
+SCHEME_LABELS = {'newmark': 'Newmark', 'alpha_os': 'alpha-OS',
+                 'explicit_newmark': 'explicit Newmark'}
+
+
+def simulated(spec: str, params: dict):
+    """The Series of `--simulate spec` (resolved `params`): the paper's SDOF on Newmark
+    (Experiment) or on another scheme (StructureExperiment, as `airspring simulate` runs it);
+    ValueError for a vehicle (compare draws one spring's stroke and force) or a simulation
+    that stops before the end (a scheme's stability hold), naming the spec."""
+    if params['structure'] != 'sdof':
+        raise ValueError(f'--simulate {spec}: compare draws the stroke and force of one spring '
+                         f'(structure sdof), not of a {params["structure"]}; compare its runs\' '
+                         f'bags, or see airspring simulate --case {params["case"] or "..."}')
+    if config.is_paper_path(params):
+        config.validate_experiment(params, simulate=False)
+        return Experiment(params).simulate()
+    exp = config.validate_structure(params)
+    run = exp.simulate()
+    if run.status != 'done':
+        raise ValueError(f'--simulate {spec}: the simulation {run.status}: {run.reason}')
+    return exp.sdof_series(run)
 
 
 def compare(inputs: Sequence[str] = (), simulate: Sequence[str] = (), sets: Sequence[str] = (),
@@ -62,8 +87,7 @@ def compare(inputs: Sequence[str] = (), simulate: Sequence[str] = (), sets: Sequ
     first_sim = len(curves)
     for spec in simulate:
         label, params = parse_simulate(spec, sets)
-        config.validate_experiment(params, simulate=False)
-        curves.append((label, f'simulate {spec}', Experiment(params).simulate()))
+        curves.append((label, f'simulate {spec}', simulated(spec, params)))
     if not curves:
         raise ValueError('compare needs at least one bag, run directory or --simulate CASE')
     if len(labels) > len(curves):
