@@ -448,6 +448,14 @@ def assert_one_line_exit_2(out, *expect):
     (('simulate', '--case', 'full-car-bump', '--set',
       'specimen_parameters={"fl": {"hw.port": 70000}}'),
      ("specimen_parameters: specimen 'fl': hw.port must be <= 65535, got 70000",)),
+    # (a spring's parameter would reach the corner's nodes only: simulate ignored it, exit 0)
+    (('simulate', '--case', 'full-car-bump', '--set',
+      'specimen_parameters={"fl": {"v0": 0.004}}'),
+     ("specimen_parameters: specimen 'fl': v0 is not one specimen's own: only hw.* parameters "
+      "are (every corner's spring is the test's spring model)",)),
+    (('run', '--case', 'full-car-bump', '--set',
+      'specimen_parameters={"fl": {"v0": 0.004}}', '--bag', 'b'),
+     ("specimen_parameters: specimen 'fl': v0 is not one specimen's own",)),
     (('simulate', '--case', 'full-car-bump', '--set', 'fl.hw.port=70000'),
      ('--set fl.hw.port=70000: hw.port must be <= 65535, got 70000',)),
     (('simulate', '--case', 'paper-step-10kN', '--set', 'pause_at_step=1.5'),

@@ -181,6 +181,12 @@ def specimen_parameters(params: Mapping) -> dict:
             if key not in PARAMETERS:
                 raise ValueError(f'specimen_parameters: unknown parameter {key!r} of specimen '
                                  f'{name!r}{did_you_mean(key)}')
+            if not key.startswith('hw.'):
+                # (the corner's nodes would take it, but neither the integrator's model of
+                # the test nor `simulate` would: their figures were those without it)
+                raise ValueError(f'specimen_parameters: specimen {name!r}: {key} is not one '
+                                 f'specimen\'s own: only hw.* parameters are (every corner\'s '
+                                 f'spring is the test\'s spring model)')
             try:
                 PARAMETERS[key].check(value)
             except ValueError as exc:
