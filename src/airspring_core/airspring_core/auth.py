@@ -80,6 +80,10 @@ def read_credentials(path) -> Credentials:
         fd = os.open(path, os.O_RDONLY)
     except OSError as exc:
         raise ValueError(f'{PARAMETER} {path}: cannot open: {exc.strerror}') from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):  # (before fdopen, which fails on a directory)
+        os.close(fd)
+        raise ValueError(f'{PARAMETER} {path} is not a file (a test secret file is the run '
+                         'directory\'s test.secret)')
     with os.fdopen(fd) as f:
         info = os.fstat(f.fileno())
         if info.st_mode & 0o077:

@@ -34,7 +34,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from airspring_core.validation import finite, non_negative, positive
+from airspring_core.validation import finite, non_negative, not_text, positive
 
 __all__ = [
     'BaseExcitation',
@@ -163,6 +163,8 @@ def read_csv_columns(path, names: Sequence[str]):
                     if row and row[0].strip() and not row[0].lstrip().startswith('#')]
     except OSError as exc:
         raise ValueError(f'profile cannot be read: {path!r} ({exc.strerror})') from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f'profile {path!r} {not_text(exc)}') from None
     if not rows:
         raise ValueError(f'profile {path!r} is empty')
     header = [h.strip() for h in rows[0][1]]

@@ -30,7 +30,7 @@ from typing import Callable, Mapping, Optional, Tuple
 
 import numpy as np
 
-from airspring_core.validation import finite as number, non_negative, positive
+from airspring_core.validation import finite as number, non_negative, not_text, positive
 
 ISO8608_CLASSES = 'ABCDEFGH'
 ISO8608_N0 = 0.1            # reference spatial frequency [cycles/m]
@@ -180,6 +180,8 @@ def read_profile(path: str) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
                                      f'must be finite, got {row!r} [m]')
     except OSError as e:
         raise ValueError(f'road_profile: cannot read {path!r}: {e.strerror}') from None
+    except UnicodeDecodeError as e:
+        raise ValueError(f'road_profile {path!r} {not_text(e)}') from None
     if len(rows) < 4 or any(len(r) not in (2, 3) or len(r) != len(rows[0]) for r in rows):
         raise ValueError(f'road_profile {path!r} must have at least 4 rows of 2 or 3 columns '
                          f'(distance [m], left [m], right [m])')

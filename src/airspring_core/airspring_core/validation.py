@@ -126,3 +126,9 @@ def pressure_array(p_gauge, p_ambient, name='p_gauge'):
 def out(x, scalar):
     """Return a Python float for scalar input, the ndarray otherwise."""
     return float(x) if scalar else x
+
+
+def not_text(exc: UnicodeDecodeError) -> str:
+    """Why a file named before it cannot be read as text (what a CSV must be). (The
+    decoder's position counts from the chunk it was given, not from the file's start.)"""
+    return f'is not a text (UTF-8) file: it holds the byte 0x{exc.object[exc.start]:02x}'

@@ -123,6 +123,11 @@ def test_bad_files_are_refused_by_name(tmp_path):
     path.write_text('not json')
     with pytest.raises(ValueError, match='not a test secret file'):
         auth.read_credentials(path)
+    # a directory (it was "[Errno 21] Is a directory: 3", naming neither the file nor the fd)
+    with pytest.raises(ValueError) as err:
+        auth.read_credentials(tmp_path)
+    assert str(err.value) == (f"auth_file {tmp_path} is not a file (a test secret file is the "
+                              "run directory's test.secret)")
 
 
 def test_new_credentials_are_random():

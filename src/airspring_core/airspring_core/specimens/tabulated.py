@@ -94,17 +94,20 @@ class TabulatedBellows:
         where = f'table {str(path)!r}'
         meta = {}
         rows = []
-        with path.open(newline='') as f:
-            for number, line in enumerate(f, start=1):
-                text = line.strip()
-                if not text:
-                    continue
-                if text.startswith('#'):
-                    key, sep, value = text[1:].partition(':')
-                    if sep:
-                        meta[key.strip().lower()] = value.strip()
-                    continue
-                rows.append((number, next(csv.reader([text]))))
+        try:
+            with path.open(newline='') as f:
+                for number, line in enumerate(f, start=1):
+                    text = line.strip()
+                    if not text:
+                        continue
+                    if text.startswith('#'):
+                        key, sep, value = text[1:].partition(':')
+                        if sep:
+                            meta[key.strip().lower()] = value.strip()
+                        continue
+                    rows.append((number, next(csv.reader([text]))))
+        except UnicodeDecodeError as exc:
+            raise ValueError(f'{where} {_checks.not_text(exc)}') from None
         header = [name.strip() for name in rows[0][1]] if rows else []
         for needed in ('stroke_m', 'volume_m3'):
             if needed not in header:
