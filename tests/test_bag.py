@@ -193,6 +193,30 @@ def test_bad_bags_give_one_line_errors(tmp_path):
         assert '\n' not in str(info.value) and str(tmp_path / path) in str(info.value), path
 
 
+def test_a_message_that_is_not_its_type_is_named_in_one_line(tmp_path):
+    """A bag whose one message's bytes were cut (a disk error, a bad copy): the error names
+    the bag, the topic, the time and the type, in one line (it was rosbags' traceback)."""
+    bag = tmp_path / 'bag'
+    with BagWriter(bag) as writer:
+        for i in range(3):
+            writer.write('/reaction', topology.REACTION_TYPE,
+                         airspring_ros.qos(topology.STEP_QOS), 100 + i,
+                         serialize_message(sample(topology.REACTION_TYPE, i)))
+    with sqlite3.connect(bag / 'bag.db3') as db:
+        db.execute('UPDATE messages SET data = substr(data, 1, 6) WHERE timestamp = 101')
+    with pytest.raises(ValueError) as info:
+        read_bag(bag)
+    assert str(info.value).startswith(
+        f'cannot read bag {bag}: its message on /reaction at 101 ns is not a valid '
+        f'{topology.REACTION_TYPE}: Could not deserialize'), str(info.value)
+    assert '\n' not in str(info.value)
+    out = subprocess.run([str(executable('airspring_integrator', 'airspring')), 'report',
+                          str(bag)], capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert (out.returncode, out.stdout, out.stderr.count('\n')) == (2, '', 1), out.stderr
+    assert out.stderr.startswith(f'airspring: error: cannot read bag {bag}: its message on '
+                                 '/reaction at 101 ns'), out.stderr
+
+
 def test_bag_series_joins_committed_steps(tmp_path):
     bag = tmp_path / 'bag'
     t = iter(range(10**18, 10**18 + 1000))

@@ -10,6 +10,7 @@ from typing import Iterable, Mapping, Optional, Sequence
 
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
+from rosbags.serde.errors import SerdeError
 from rosbags.interfaces import MessageDefinitionFormat
 from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
@@ -123,6 +124,10 @@ def _parameters(custom: Mapping[str, str], topics: Mapping[str, list]) -> dict:
     return params if isinstance(params, dict) else {'value': params}
 
 
+class _BadMessage(ValueError):
+    """A message of a bag that cannot be deserialized (its one-line reason names it)."""
+
+
 def read_bag(path) -> BagRecord:
     """Read a whole bag: messages per topic in order, custom data, parameters, completeness.
 
@@ -136,8 +141,16 @@ def read_bag(path) -> BagRecord:
         topics: dict = {c.topic: [] for c in reader.connections}
         types = {c.topic: c.msgtype for c in reader.connections}
         for conn, timestamp, raw in reader.messages():
-            topics[conn.topic].append((timestamp, store.deserialize_cdr(raw, conn.msgtype)))
+            try:
+                msg = store.deserialize_cdr(raw, conn.msgtype)
+            except SerdeError as exc:  # (a message whose bytes are not its type's)
+                raise _BadMessage(f'cannot read bag {path}: its message on {conn.topic} at '
+                                  f'{timestamp} ns is not a valid {conn.msgtype}: '
+                                  f'{_one_line(exc)}') from None
+            topics[conn.topic].append((timestamp, msg))
         custom = dict(reader.storage.metadata.custom or {})
+    except _BadMessage:
+        raise
     except (ReaderError, KeyError, IndexError, ValueError, AssertionError) as exc:
         raise ValueError(
             f'cannot read bag {path}: {type(exc).__name__}: {_one_line(exc)}') from None
