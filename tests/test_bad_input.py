@@ -8,6 +8,7 @@ import math
 import os
 import re
 import string
+import shutil
 import subprocess
 
 import pytest
@@ -475,10 +476,33 @@ def assert_one_line_exit_2(out, *expect):
     (('operator', 'resume', '--node', 'rig'),
      ('--node is for activate only (the integrator answers resume)',)),
     (('operator', 'activate', '--node', '/fl/rig'), ("--node '/fl/rig' is not a node name",)),
+    # More steps than a simulation holds in memory (it was numpy's MemoryError traceback), on
+    # the paper's path and on another scheme's.
+    (('simulate', '--case', 'paper-step-10kN', '--set', 'duration=1e6', '--set', 'dt=1e-9'),
+     ('duration 1e+06 s / dt 1e-09 s is 1e+15 steps; a simulation keeps at most 1e+08 in '
+      'memory: shorten duration or raise dt',)),
+    (('simulate', '--case', 'paper-step-10kN', '--set', 'scheme=alpha_os', '--set',
+      'duration=1e6', '--set', 'dt=1e-9'), ('is 1e+15 steps; a simulation keeps at most',)),
+    # Two outputs in one file (the plot overwrote the CSV, exit 0).
+    (('simulate', '--case', 'paper-step-10kN', '--csv', 'same.png', '--plot', 'same.png'),
+     ('--csv and --plot name the same file, same.png',)),
+    (('curve', '--case', 'paper-numatics', '--csv', './c.png', '--plot', 'c.png'),
+     ('--csv and --plot name the same file, ./c.png',)),
 ])
 def test_bad_command_lines_are_one_line_and_exit_2(tmp_path, args, expect):
     assert_one_line_exit_2(airspring(*args, cwd=tmp_path), *expect)
     assert os.listdir(tmp_path) == []  # nothing written, not even half an output
+
+
+@pytest.mark.skipif(shutil.which('xelatex') is not None, reason='xelatex is installed: a .pgf '
+                    'plot can be written here')
+def test_a_pgf_plot_without_xelatex_is_refused_before_anything_is_written(tmp_path):
+    # (it wrote the CSV, then gave matplotlib's traceback: 'xelatex' not found, exit 1)
+    assert_one_line_exit_2(airspring('simulate', '--case', 'paper-step-10kN', '--csv', 'y.csv',
+                                     '--plot', 'x.pgf', cwd=tmp_path),
+                           "--plot x.pgf: the .pgf format needs xelatex (matplotlib's "
+                           'pgf.texsystem), which is not installed here; give .pdf or .svg')
+    assert os.listdir(tmp_path) == []
 
 
 def test_an_output_file_that_exists_is_written_in_place(tmp_path):

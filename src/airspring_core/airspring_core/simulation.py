@@ -37,11 +37,23 @@ class Series:
     n_fallbacks: int = 0
 
 
+# The most steps a simulation here keeps in memory (its series: 48 bytes a step and more).
+MAX_STEPS = 100_000_000
+
+
 def _n_steps(duration, dt) -> int:
     duration = positive('duration', duration, 's')
     n = int(round(duration / dt))
     if n < 1:
         raise ValueError(f'duration must be at least one step dt = {dt!r} s, got {duration!r} s')
+    return _held(n, duration, dt)
+
+
+def _held(n: int, duration: float, dt: float) -> int:
+    """`n` steps, or a ValueError when a simulation cannot keep them in memory."""
+    if n > MAX_STEPS:
+        raise ValueError(f'duration {duration:g} s / dt {dt:g} s is {n:.3g} steps; a simulation '
+                         f'keeps at most {MAX_STEPS:.0e} in memory: shorten duration or raise dt')
     return n
 
 
@@ -237,6 +249,7 @@ def run_scheme(scheme, restoring: Callable, duration: float, hold_ratio: float =
     if n_steps < 1 or abs(n_steps * scheme.dt - duration) > 1e-9 * max(duration, 1.0):
         raise ValueError(f'duration must be a whole number of steps of dt = {scheme.dt} s, '
                          f'got {duration} s')
+    _held(n_steps, duration, scheme.dt)
     st = scheme.state
     rows = {'t': [st.t], 'u': [st.u], 'v': [st.v], 'a': [st.a], 'r': [st.r]}
     s0 = scheme.structure.strokes(st.u)

@@ -34,6 +34,7 @@ try:  # noqa: E402 (after the signal handler on purpose)
     import os
     import pathlib
     import re
+    import shutil
     import warnings
 
     import numpy as np
@@ -687,6 +688,7 @@ def build_parser() -> argparse.ArgumentParser:
 # What matplotlib's savefig writes, by the file's suffix.
 PLOT_FORMATS = ('eps', 'jpeg', 'jpg', 'pdf', 'pgf', 'png', 'ps', 'raw', 'rgba', 'svg', 'svgz',
                 'tif', 'tiff', 'webp')
+PGF_TEX = 'xelatex'  # (matplotlib's default pgf.texsystem: a .pgf plot runs it)
 
 
 def check_outputs(args) -> None:
@@ -711,6 +713,15 @@ def check_outputs(args) -> None:
         if option == 'plot' and out.suffix.lower().lstrip('.') not in PLOT_FORMATS:
             raise UsageError(f'--plot {path}: {out.suffix or "no suffix"} is not a plot format '
                              f'(give one of .{", .".join(PLOT_FORMATS)})')
+        if option == 'plot' and out.suffix.lower() == '.pgf' and not shutil.which(PGF_TEX):
+            raise UsageError(f'--plot {path}: the .pgf format needs {PGF_TEX} (matplotlib\'s '
+                             'pgf.texsystem), which is not installed here; give .pdf or .svg')
+    named = [(o, os.path.realpath(getattr(args, o))) for o in ('csv', 'plot', 'log')
+             if isinstance(getattr(args, o, None), str)]
+    for i, (a, path_a) in enumerate(named):
+        for b, path_b in named[i + 1:]:
+            if path_a == path_b:
+                raise UsageError(f'--{a} and --{b} name the same file, {getattr(args, a)}')
 
 
 def main(argv=None) -> int:
