@@ -476,6 +476,11 @@ def assert_one_line_exit_2(out, *expect):
     (('operator', 'resume', '--node', 'rig'),
      ('--node is for activate only (the integrator answers resume)',)),
     (('operator', 'activate', '--node', '/fl/rig'), ("--node '/fl/rig' is not a node name",)),
+    # A register map that is not there: the bridge failed at start, after the run directory.
+    (('run', '--case', 'paper-step-10kN', '--backend', 'hw', '--set', 'hw.map=nofile.yaml',
+      '--bag', 'b'), ('hw.map nofile.yaml: the register map does not exist',)),
+    (('run', '--case', 'full-car-bump', '--backend', 'fl=hw,fr=sim,rl=sim,rr=sim', '--set',
+      'fl.hw.map=/tmp', '--bag', 'b'), ('fl.hw.map /tmp: the register map is a directory',)),
     # More steps than a simulation holds in memory (it was numpy's MemoryError traceback), on
     # the paper's path and on another scheme's.
     (('simulate', '--case', 'paper-step-10kN', '--set', 'duration=1e6', '--set', 'dt=1e-9'),
@@ -503,6 +508,21 @@ def test_a_pgf_plot_without_xelatex_is_refused_before_anything_is_written(tmp_pa
                            "--plot x.pgf: the .pgf format needs xelatex (matplotlib's "
                            'pgf.texsystem), which is not installed here; give .pdf or .svg')
     assert os.listdir(tmp_path) == []
+
+
+def test_a_case_file_that_sets_resume_from_is_refused(tmp_path):
+    # (a resumed run's case.yaml given as --case: it passed the --set refusal and failed in the
+    # integrator, exit 1, leaving the run directory)
+    case = tmp_path / 'resumed.yaml'
+    case.write_text("/**:\n  ros__parameters:\n    case: paper-step-10kN\n"
+                    "    resume_from: /nowhere/bag\n")
+    for args in (('run', '--case', str(case), '--run-dir', 'r'),
+                 ('simulate', '--case', str(case))):
+        assert_one_line_exit_2(airspring(*args, cwd=tmp_path),
+                               f'case file {case} sets resume_from: a test is resumed with '
+                               '`airspring run --resume BAG`, which takes every other parameter '
+                               'from that bag')
+    assert os.listdir(tmp_path) == ['resumed.yaml']
 
 
 def test_an_output_file_that_exists_is_written_in_place(tmp_path):

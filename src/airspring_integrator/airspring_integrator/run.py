@@ -238,6 +238,7 @@ def prepare(params: dict, bag: Optional[str], backend: str, run_dir: Optional[st
         raise PreflightError(' '.join(str(exc).split())) from None
     specimen_nodes(params, backend)  # the backend of every specimen, its own parameters
     _refuse_simulated_gas_on_hw(params, backend)
+    _refuse_missing_register_maps(params, backend)
     if backend == 'replay':
         if not bag:
             raise ValueError('--backend replay needs --bag BAG, the recorded test to replay')
@@ -265,6 +266,25 @@ def no_bag_directory(bag) -> str:
     if pathlib.Path(bag).exists():
         return f'bag {bag} is a file, not a bag directory'
     return f'bag {bag} does not exist'
+
+
+def _refuse_missing_register_maps(params: dict, backend: str) -> None:
+    """PreflightError for a register map (`hw.map`, the test's or a specimen's own) of a
+    specimen on the hw backend that is not a readable file: its bridge would fail at start,
+    after the run directory was made. (What is in the map is the bridge's to check.)"""
+    from airspring_core.loop import specimen_names
+    names = specimen_names(params)
+    own = config.specimen_parameters(params)
+    for name, kind in specimen_backends(backend, names).items():
+        path = own.get(name, {}).get('hw.map', params.get('hw.map', ''))
+        if kind != 'hw' or not path:
+            continue
+        key = f'{name}.hw.map' if 'hw.map' in own.get(name, {}) else 'hw.map'
+        if not os.path.isfile(path):
+            why = 'is a directory' if os.path.isdir(path) else 'does not exist'
+            raise PreflightError(f'{key} {path}: the register map {why}')
+        if not os.access(path, os.R_OK):
+            raise PreflightError(f'{key} {path}: the register map is not readable')
 
 
 def _refuse_simulated_gas_on_hw(params: dict, backend: str) -> None:
