@@ -4,6 +4,7 @@ with its token, and is refused with a wrong one."""
 
 import asyncio
 import json
+import os
 import re
 import socket
 import struct
@@ -236,9 +237,12 @@ def test_live_view_that_cannot_listen_stops_the_run_before_the_test(tmp_path):
         out = subprocess.run([str(executable('airspring_integrator', 'airspring')), 'run',
                               '--case', CASE, '--live', str(port)],
                              cwd=tmp_path, capture_output=True, text=True, timeout=300)
-    assert out.returncode == 1, out.stderr
-    assert 'Address already in use' in out.stderr and 'live view ws://' not in out.stderr
-    assert 'RUNNING' not in out.stderr  # no step of the test ran
+    # Refused before anything is made (it was exit 1 once the live node had failed, leaving
+    # the run directory with its secret): one line, exit 2.
+    assert (out.returncode, out.stderr) == (2, f'airspring: error: --live {port}: the live view '
+                                               f'cannot listen on 127.0.0.1:{port}: Address '
+                                               'already in use\n'), out.stderr
+    assert os.listdir(tmp_path) == []
     out = subprocess.run([str(executable('airspring_integrator', 'airspring')), 'run',
                           '--case', CASE, '--live-host', '0.0.0.0'],
                          cwd=tmp_path, capture_output=True, text=True, timeout=60)

@@ -18,6 +18,7 @@ import os
 import pathlib
 import re
 import shutil
+import socket
 import sys
 import time
 from typing import Callable, Optional
@@ -266,6 +267,24 @@ def no_bag_directory(bag) -> str:
     if pathlib.Path(bag).exists():
         return f'bag {bag} is a file, not a bag directory'
     return f'bag {bag} does not exist'
+
+
+def _refuse_taken_port(live: Optional[tuple]) -> None:
+    """PreflightError when the live view's (host, port) cannot be bound now (taken by another
+    server, or an address not of this host): its node would fail after the run directory was
+    made."""
+    if live is None:
+        return
+    host, port = live
+    try:
+        family, kind, proto, _, address = socket.getaddrinfo(host, port,
+                                                             type=socket.SOCK_STREAM)[0]
+        with socket.socket(family, kind, proto) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            probe.bind(address)
+    except OSError as exc:
+        raise PreflightError(f'--live {port}: the live view cannot listen on {host}:{port}: '
+                             f'{exc.strerror or exc}') from None
 
 
 def _refuse_missing_register_maps(params: dict, backend: str) -> None:
@@ -695,6 +714,7 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
     if bag_path != out / 'bag':
         _refuse_unwritable(out, 'the run directory')  # (made after the bag's lock)
     check_space(bag_path, n_steps)
+    _refuse_taken_port(live)
     replayed = _replayed_series(bag) if backend == 'replay' else None
     in_run_dir = bag_path == out / 'bag'
     exact = run_dir is not None
