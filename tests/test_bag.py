@@ -217,6 +217,24 @@ def test_a_message_that_is_not_its_type_is_named_in_one_line(tmp_path):
                                  '/reaction at 101 ns'), out.stderr
 
 
+def test_the_report_of_a_test_that_aborted_before_its_steps_names_the_bag_and_exits_1(
+        tmp_path):
+    """A test that aborted before its first step (a node failed at start) leaves a bag with
+    its status and no committed step: the report is one line naming the bag and how the test
+    ended, exit 1 as for any test that did not finish (it was exit 2, naming neither)."""
+    bag = tmp_path / 'bag'
+    with BagWriter(bag) as writer:
+        writer.write('/status', 'airspring_msgs/msg/TestStatus',
+                     airspring_ros.qos(topology.STATUS_QOS), 1,
+                     serialize_message(Status(state=Status.STATE_ABORTED, step=0,
+                                              reason='rig: autostart: configure failed')))
+    out = subprocess.run([str(executable('airspring_integrator', 'airspring')), 'report',
+                          str(bag)], capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert (out.returncode, out.stdout, out.stderr) == (
+        1, '', f'airspring: bag {bag}: it holds 0 committed steps starting at step -, and a '
+        'report needs step 0 and at least two more (the test ended ABORTED)\n')
+
+
 def test_bag_series_joins_committed_steps(tmp_path):
     bag = tmp_path / 'bag'
     t = iter(range(10**18, 10**18 + 1000))

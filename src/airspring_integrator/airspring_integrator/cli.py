@@ -363,9 +363,16 @@ def cmd_batch(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from airspring_integrator.report import report_bag
+    from airspring_integrator.report import TooFewSteps, report_bag
 
-    summ = report_bag(args.bag, plot=args.plot)
+    try:
+        summ = report_bag(args.bag, plot=args.plot)
+    except TooFewSteps as exc:
+        if exc.finished:
+            raise
+        # (a test that aborted before its first steps: 1, as for any test that did not finish)
+        print(f'airspring: {exc}', file=sys.stderr)
+        return EXIT_FAILED
     if args.json:
         print(to_json(summ))
     else:

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 
+from airspring_core import topology
 from airspring_core.experiment import Experiment
 from airspring_core.response import response_figures
 from airspring_core.simulation import Series
@@ -42,12 +43,23 @@ RUN_KEYS = ('bag', 'steps_per_second', 'ignored_messages', 'rejected_messages', 
             'final_state')
 
 
+class TooFewSteps(ValueError):
+    """A bag that holds too few committed steps for a report (its one line names the bag and
+    how its test ended); `finished`: whether that test ended DONE (else the report exits 1, as
+    for any test that did not finish)."""
+
+    def __init__(self, text: str, finished: bool = False):
+        super().__init__(text)
+        self.finished = finished
+
+
 def _reportable(record) -> dict:
-    """The resolved parameters of a record that holds step 0 and at least two more steps."""
+    """The resolved parameters of a record that holds step 0 and at least two more steps
+    (else TooFewSteps: `too_few` names the bag and how its test ended)."""
     if len(record) < 3 or record.step[0] != 0:
-        raise ValueError(f'the bag holds {len(record)} committed steps starting at step '
-                         f'{record.step[0] if len(record) else "-"}; a report needs step 0 '
-                         'and at least two more')
+        raise TooFewSteps(f'it holds {len(record)} committed steps starting at step '
+                          f'{record.step[0] if len(record) else "-"}, and a report needs step 0 '
+                          'and at least two more')
     return config.resolve(config.PARAMETERS, {k: v for k, v in record.parameters.items()
                                               if k in config.PARAMETERS})
 
@@ -92,7 +104,10 @@ def report_bag(path, plot: str = None) -> dict:
     if bag.parameters.get('structure', 'sdof') != 'sdof':
         return report_structure(bag, plot)
     record = bagmod.bag_series(bag)
-    series = series_from_bag(record)
+    try:
+        series = series_from_bag(record)
+    except TooFewSteps as exc:
+        raise too_few(bag, path, exc) from None
     out = response_figures(series)
     out.update(recorded_quality(record))
     out['case'] = record.parameters.get('case', '')
@@ -101,12 +116,7 @@ def report_bag(path, plot: str = None) -> dict:
     out['bag'] = str(path)
     out['complete'] = bool(record.complete)
     _mark_missing(out, missing_steps(bag, ('',)))
-    states = [s for s in record.state if s != bagmod.STATE_NONE]
-    out['final_state'] = TestState(states[-1]).name if states else 'UNKNOWN'
-    if states and not TestState(states[-1]).final:
-        # The last status said the test was going on and none followed: the run was killed
-        # there (its recorder may still have closed the bag on the SIGTERM it got).
-        out['final_state'] = f'INTERRUPTED (last status {out["final_state"]})'
+    out['final_state'] = _final_state(record.state)
     out['test_finished'] = out['final_state'] == 'DONE'
     out.update(_rates(bag))
     if plot:
@@ -123,11 +133,21 @@ def _mark_missing(out: dict, missing: dict) -> None:
         out['missing_steps'] = {s: step_ranges(steps) for s, steps in missing.items()}
 
 
+def too_few(bag, path, exc: TooFewSteps) -> TooFewSteps:
+    """`exc` of the record of `bag` (a BagRecord, read from `path`), naming the bag and the
+    state of the last status it holds (a test that aborted before its first steps)."""
+    states = [int(msg.state) for _, msg in bag.topic(topology.STATUS)]
+    final = _final_state(states) if states else 'UNKNOWN (no status)'
+    return TooFewSteps(f'bag {path}: {exc} (the test ended {final})', final == 'DONE')
+
+
 def _final_state(states) -> str:
     states = [s for s in states if s != bagmod.STATE_NONE]
     final = TestState(states[-1]).name if states else 'UNKNOWN'
     if states and not TestState(states[-1]).final:
-        final = f'INTERRUPTED (last status {final})'  # killed there (see report)
+        # The last status said the test was going on and none followed: the run was killed
+        # there (its recorder may still have closed the bag on the SIGTERM it got).
+        final = f'INTERRUPTED (last status {final})'
     return final
 
 
@@ -152,7 +172,10 @@ def report_structure(path, plot: str = None) -> dict:
                          + '; '.join(f'{s} {step_ranges(v)}' for s, v in missing.items())
                          + f'): a report needs step 0 and at least two more before step '
                          f'{first}')
-    params = _reportable(record)
+    try:
+        params = _reportable(record)
+    except TooFewSteps as exc:
+        raise too_few(bag, path, exc) from None
     exp = StructureExperiment(params)
     run = recorded_run(params, record.stroke_command, record.stroke, record.force)
     out = exp.figures(run)
