@@ -120,3 +120,38 @@ def test_a_tiny_max_energy_error_holds_the_test_and_an_abort_ends_it(recorded, t
     rep = report_bag(tmp_path / 'bag')
     assert rep['final_state'] == 'ABORTED' and rep['complete'] is True
     assert rep['energy_error_peak'] == float(np.max(np.abs(s.energy_error[:first + 1])))
+
+
+def test_a_second_hold_after_a_resume_is_published_too(recorded, tmp_path):
+    """Each trip of the integrator is a LimitEvent: the hold at the first step over a tiny
+    max_energy_error and, once the operator resumes, the hold at the next step over it (only
+    the test's first trip was published: the second held the test without an event)."""
+    from airspring_integrator import operator_requests as ops
+
+    _, s = recorded
+    threshold = 0.5 * float(np.max(np.abs(s.energy_error)))
+    over = np.flatnonzero(np.abs(s.energy_error) > threshold)
+    first, second = int(over[0]), int(over[1])
+    with graph(tmp_path, CASE, {'max_energy_error': threshold}) as procs:
+        with status_probe() as (node, executor, status):
+            events = []
+            node.create_subscription(LimitEvent, topology.LIMIT_EVENT, events.append,
+                                     qos(topology.LATCHED_READER_QOS))
+            assert spin_until(executor, lambda: holds(status, 'max_energy_error'), 60.0)
+            resume = node.create_client(ops.service_type('resume_test'), 'resume_test')
+            assert resume.wait_for_service(timeout_sec=10.0)
+            future = resume.call_async(ops.request('resume_test', '/resume_test'))
+            assert spin_until(executor, future.done, 10.0) and future.result().success
+            assert spin_until(executor, lambda: len([e for e in events
+                                                     if e.limit == 'max_energy_error']) >= 2,
+                              30.0), [(e.limit, e.step) for e in events]
+            client = node.create_client(Trigger, 'abort_test')
+            assert client.wait_for_service(timeout_sec=10.0)
+            future = client.call_async(Trigger.Request())
+            assert spin_until(executor, future.done, 10.0) and future.result().success
+        assert procs['integrator'].wait(timeout=30) == topology.EXIT_ABORTED
+    mine = [e for e in events if e.node == 'integrator']
+    assert [(e.limit, e.step, e.action) for e in mine] == [
+        ('max_energy_error', first, LimitEvent.ACTION_HOLD),
+        ('max_energy_error', second, LimitEvent.ACTION_HOLD)]
+    assert mine[1].value == pytest.approx(abs(s.energy_error[second]))

@@ -101,6 +101,7 @@ class IntegratorNode(Node):
         # Recorder gate: step n + 2 is sent only once the recorder has committed step n.
         self._committed = None if 'recorder' in self._wait_for else float('inf')
         self._gated = None  # (command, since) held back until the recorder catches up
+        self._trip_known = None  # the last trip published as a LimitEvent (by whom tripped it)
         # The end: the last final status published (DONE or ABORTED) is in the bag, then the
         # node is finished.
         self._finals = FinalStatuses()
@@ -280,7 +281,7 @@ class IntegratorNode(Node):
         self.loop.trip_from_outside(loop.LimitTrip(
             msg.step, msg.limit, msg.value, msg.threshold, msg.action == LimitEvent.ACTION_HOLD,
             reason, specimen))
-        self._trip_published = True  # the node published it
+        self._trip_known = self.loop.trip  # (the node that refused published it)
         self.get_logger().error(reason)
         self._publish_status()
         self._after(None)
@@ -292,7 +293,9 @@ class IntegratorNode(Node):
         elif self.loop.last is not None and self.loop.command is not None and \
                 self.loop.last.step == self.loop.command.step:
             self._publish_status()  # the step completed without a new command (done/paused/trip)
-        if self.loop.trip is not None and not getattr(self, '_trip_published', False):
+        # Each trip once: a later one (a second hold after a resume, the watchdog's abort)
+        # is published too.
+        if self.loop.trip is not None and self.loop.trip is not self._trip_known:
             self._publish_limit(self.loop.trip)
         if self.loop.state in (loop.DONE, loop.ABORTED):
             self._finish()
@@ -364,7 +367,7 @@ class IntegratorNode(Node):
         self._status_at = time.monotonic()
 
     def _publish_limit(self, trip: loop.LimitTrip) -> None:
-        self._trip_published = True
+        self._trip_known = trip
         msg = LimitEvent(node=self.get_name(), step=trip.step, limit=trip.limit,
                          value=float(trip.value),
                          threshold=float(trip.threshold),
