@@ -419,6 +419,30 @@ def test_replay_republishes_with_scaled_timing(timed_bag, rate):
     assert 0.6 / rate <= span <= 1.6 / rate + 0.1, span
 
 
+def test_a_replay_stopped_by_ctrl_c_exits_130(timed_bag):
+    """Ctrl-C during a replay ends it with 130, as every command's Ctrl-C (it was 1)."""
+    with ros_node('replay_probe') as (node, executor):
+        got = []
+        node.create_subscription(DisplacementCommand, topology.DISPLACEMENT_COMMAND,
+                                 lambda m: got.append(m.step),
+                                 airspring_ros.qos(topology.STEP_QOS))
+        proc = subprocess.Popen([str(executable('airspring_integrator', 'replay')),
+                                 str(timed_bag), '--rate', '0.02', '--topics',
+                                 'displacement_command', '--wait-for-subscribers', '1'],
+                                stdin=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                start_new_session=True)
+        try:
+            assert spin_until(executor, lambda: got, 30.0)
+            proc.send_signal(signal.SIGINT)
+            _, err = proc.communicate(timeout=30)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+    assert proc.returncode == 130 and 'Traceback' not in err, err
+    assert len(got) < 11  # (the whole bag takes 25 s at that rate)
+
+
 def test_replay_rejects_bad_input(tmp_path, timed_bag):
     replay = str(executable('airspring_integrator', 'replay'))
     for argv in ([str(tmp_path / 'missing')], [str(timed_bag), '--rate', '0'],

@@ -380,6 +380,7 @@ EXIT_OK = 0
 EXIT_ABORTED = 1
 EXIT_BAD_PARAMETER = 2
 EXIT_CRASHED = 70  # an unexpected exception (its traceback on stderr): a bug, not the test's end
+EXIT_INTERRUPTED = 130  # Ctrl-C (SIGINT), as a shell reports a process it ended (128 + 2)
 
 
 def recorded_publishers(nodes, specimens=('',)) -> Dict[str, int]:

@@ -46,6 +46,7 @@ try:  # noqa: E402 (after the signal handler on purpose)
     from airspring_core.schemes.newmark import AccuracyWarning
     from airspring_integrator.report import to_json
     from airspring_core.static import solve_displacement_controlled
+    from airspring_core.topology import EXIT_INTERRUPTED
 except (KeyboardInterrupt, ImportError) as exc:  # Ctrl-C during the imports: no traceback
     if not interrupted(exc):
         raise
@@ -54,7 +55,6 @@ except (KeyboardInterrupt, ImportError) as exc:  # Ctrl-C during the imports: no
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
-EXIT_INTERRUPTED = 130
 VERSION = '0.1.0'
 # Backends of `airspring run` (run.BACKENDS; named here so --help needs no ROS import).
 RUN_BACKENDS = {'sim': 'the simulated rig, bellows and pressure controller (default)',

@@ -18,7 +18,7 @@ from rclpy.utilities import remove_ros_args
 from airspring_core.arguments import ArgumentParser
 from airspring_integrator.bag import find_topic, read_raw
 from airspring_integrator.recorder_node import message_class
-from airspring_core.topology import RECORDED_TOPICS
+from airspring_core.topology import EXIT_INTERRUPTED, RECORDED_TOPICS
 from airspring_ros import qos as rclpy_qos
 
 DISCOVERY_WAIT = 1.0  # [s] before the first message, so subscribers can match
@@ -153,8 +153,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except (FileNotFoundError, ValueError, TimeoutError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        return 1
+    except KeyboardInterrupt:  # (as every command's Ctrl-C: nothing more is published)
+        return EXIT_INTERRUPTED
     return 0
 
 

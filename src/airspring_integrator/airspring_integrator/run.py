@@ -1080,7 +1080,7 @@ def _run_graph(params, backend, replayed, out, bag_path, lock, quiet, extra_env,
     summary['reason'] = reason or failure or ('interrupted by the operator'
                                               if aborted_by_user else '')
     if aborted_by_user:
-        summary['exit_code'] = 130
+        summary['exit_code'] = topology.EXIT_INTERRUPTED
     else:
         summary['exit_code'] = 0 if finished and record_complete else 1
     summary['restarts'] = dict(restarts)
