@@ -4,6 +4,7 @@ Property-based (hypothesis) for the loop's message handlers and for every parame
 config.PARAMETERS; the `airspring` executable for bad command lines (one line on stderr, exit 2).
 """
 
+import json
 import math
 import os
 import re
@@ -358,8 +359,6 @@ def airspring(*args, cwd):
 
 def good_bag(path):
     """A small real bag (two topics, parameters in custom_data) written with bag.BagWriter."""
-    import json
-
     from airspring_msgs.msg import DisplacementCommand, ReactionMeasurement, TestStatus
     from rclpy.serialization import serialize_message
 
@@ -510,19 +509,21 @@ def test_a_pgf_plot_without_xelatex_is_refused_before_anything_is_written(tmp_pa
     assert os.listdir(tmp_path) == []
 
 
-def test_a_case_file_that_sets_resume_from_is_refused(tmp_path):
+def test_a_case_file_that_sets_resume_from_is_refused_by_run(tmp_path):
     # (a resumed run's case.yaml given as --case: it passed the --set refusal and failed in the
     # integrator, exit 1, leaving the run directory)
     case = tmp_path / 'resumed.yaml'
     case.write_text("/**:\n  ros__parameters:\n    case: paper-step-10kN\n"
                     "    resume_from: /nowhere/bag\n")
-    for args in (('run', '--case', str(case), '--run-dir', 'r'),
-                 ('simulate', '--case', str(case))):
-        assert_one_line_exit_2(airspring(*args, cwd=tmp_path),
-                               f'case file {case} sets resume_from: a test is resumed with '
-                               '`airspring run --resume BAG`, which takes every other parameter '
-                               'from that bag')
+    assert_one_line_exit_2(airspring('run', '--case', str(case), '--run-dir', 'r',
+                                     cwd=tmp_path),
+                           "resume_from is set, to /nowhere/bag (a resumed run's case file?): "
+                           'a test is resumed with `airspring run --resume BAG`, which takes '
+                           'every other parameter from that bag')
     assert os.listdir(tmp_path) == ['resumed.yaml']
+    # The other commands take the test it describes (the bag it was resumed from is run's).
+    out = airspring('simulate', '--case', str(case), '--json', cwd=tmp_path)
+    assert out.returncode == 0 and json.loads(out.stdout)['steps'] == 200, out.stderr
 
 
 def test_an_output_file_that_exists_is_written_in_place(tmp_path):

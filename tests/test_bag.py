@@ -217,15 +217,25 @@ def test_a_message_that_is_not_its_type_is_named_in_one_line(tmp_path):
                                  '/reaction at 101 ns'), out.stderr
 
 
+@pytest.mark.parametrize('case', ['paper-step-10kN', 'full-car-bump'])
 def test_the_report_of_a_test_that_aborted_before_its_steps_names_the_bag_and_exits_1(
-        tmp_path):
+        tmp_path, case):
     """A test that aborted before its first step (a node failed at start) leaves a bag with
     its status and no committed step: the report is one line naming the bag and how the test
-    ended, exit 1 as for any test that did not finish (it was exit 2, naming neither)."""
+    ended, exit 1 as for any test that did not finish (it was exit 2, naming neither), for the
+    SDOF and for a vehicle (whose corners' commands of step 0 are in, not their reactions)."""
+    from airspring_integrator import config
+
+    params = config.test_parameters(case)
     bag = tmp_path / 'bag'
-    with BagWriter(bag) as writer:
+    with BagWriter(bag, custom_data={'test_parameters': json.dumps(params)}) as writer:
+        if case != 'paper-step-10kN':
+            for corner in ('fl', 'fr', 'rl', 'rr'):
+                writer.write(f'/{corner}/displacement_command', topology.DISPLACEMENT_COMMAND_TYPE,
+                             airspring_ros.qos(topology.STEP_QOS), 1,
+                             serialize_message(DisplacementCommand(step=0)))
         writer.write('/status', 'airspring_msgs/msg/TestStatus',
-                     airspring_ros.qos(topology.STATUS_QOS), 1,
+                     airspring_ros.qos(topology.STATUS_QOS), 2,
                      serialize_message(Status(state=Status.STATE_ABORTED, step=0,
                                               reason='rig: autostart: configure failed')))
     out = subprocess.run([str(executable('airspring_integrator', 'airspring')), 'report',
@@ -233,6 +243,13 @@ def test_the_report_of_a_test_that_aborted_before_its_steps_names_the_bag_and_ex
     assert (out.returncode, out.stdout, out.stderr) == (
         1, '', f'airspring: bag {bag}: it holds 0 committed steps starting at step -, and a '
         'report needs step 0 and at least two more (the test ended ABORTED)\n')
+    # compare names the bag too, as what a curve needs
+    out = subprocess.run([str(executable('airspring_integrator', 'airspring')), 'compare',
+                          str(bag)], capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    if case == 'paper-step-10kN':
+        assert (out.returncode, out.stderr) == (
+            2, f'airspring: error: bag {bag}: it holds 0 committed steps starting at step -, '
+            'and a curve needs step 0 and at least two more\n')
 
 
 def test_bag_series_joins_committed_steps(tmp_path):

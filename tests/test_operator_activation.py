@@ -98,7 +98,8 @@ def test_a_held_sim_rig_is_released_only_by_the_operators_tagged_request(tmp_pat
             assert not answer.success and answer.message.startswith(
                 f'rig: activate refused: nonce {captured.nonce} was signed ') and \
                 answer.message.endswith(' before this node started (a request to an earlier '
-                                        'process, replayed)'), answer.message
+                                        "process, replayed; or the sender's clock is behind "
+                                        "this node's)"), answer.message
             assert state() == State.PRIMARY_STATE_INACTIVE
     finally:
         stop_nodes(procs)

@@ -354,8 +354,8 @@ class OperatorRequests:
     is ahead of that window is remembered: it is refused again when this clock comes to it (the
     operator was told it was refused). Without a signer every request is taken.
 
-    :param since_ns: this node's clock [ns] when the process started (airspring_ros.now_ns):
-        a request signed before it is refused as replayed
+    :param since_ns: this node's wall clock [ns] when the process started (time.time_ns(), the
+        clock the nonces are compared with): a request signed before it is refused as replayed
     """
 
     def __init__(self, node: str, signer: Optional[Signer], max_age: float = OPERATOR_MAX_AGE,
@@ -381,7 +381,8 @@ class OperatorRequests:
                    '(a replayed request)')
         elif not why and nonce <= self.since_ns:
             why = (f'nonce {nonce} was signed {(self.since_ns - nonce) / 1e9:.3g} s before this '
-                   'node started (a request to an earlier process, replayed)')
+                   'node started (a request to an earlier process, replayed; or the '
+                   'sender\'s clock is behind this node\'s)')
         elif not why and nonce in self.ahead:
             why = f'nonce {nonce} was refused before (a replayed request)'
         elif not why and abs(now_ns - nonce) > self.max_age * 1e9:

@@ -298,7 +298,7 @@ def test_a_request_signed_before_the_node_started_is_refused_as_replayed():
     assert (r.limit, r.action, r.rejected_messages) == (il.AUTHENTICATION, il.ACTION_REPORT, 5)
     assert r.reason == (f'rig: activate refused: nonce {started - 2_500_000_000} was signed '
                         '2.5 s before this node started (a request to an earlier process, '
-                        'replayed)')
+                        "replayed; or the sender's clock is behind this node's)")
     assert gate.last_nonce == 0
     # Without the floor (a process that started before it was signed) the same one is taken.
     assert il.OperatorRequests('rig', signer).refusal('/rig/activate', captured, 0, 0,

@@ -695,7 +695,6 @@ def build_parser() -> argparse.ArgumentParser:
 # What matplotlib's savefig writes, by the file's suffix.
 PLOT_FORMATS = ('eps', 'jpeg', 'jpg', 'pdf', 'pgf', 'png', 'ps', 'raw', 'rgba', 'svg', 'svgz',
                 'tif', 'tiff', 'webp')
-PGF_TEX = 'xelatex'  # (matplotlib's default pgf.texsystem: a .pgf plot runs it)
 
 
 def check_outputs(args) -> None:
@@ -720,9 +719,13 @@ def check_outputs(args) -> None:
         if option == 'plot' and out.suffix.lower().lstrip('.') not in PLOT_FORMATS:
             raise UsageError(f'--plot {path}: {out.suffix or "no suffix"} is not a plot format '
                              f'(give one of .{", .".join(PLOT_FORMATS)})')
-        if option == 'plot' and out.suffix.lower() == '.pgf' and not shutil.which(PGF_TEX):
-            raise UsageError(f'--plot {path}: the .pgf format needs {PGF_TEX} (matplotlib\'s '
-                             'pgf.texsystem), which is not installed here; give .pdf or .svg')
+        if option == 'plot' and out.suffix.lower() == '.pgf':
+            import matplotlib  # (its pgf.texsystem: xelatex unless set otherwise)
+            tex = matplotlib.rcParams['pgf.texsystem']
+            if not shutil.which(tex):
+                raise UsageError(f'--plot {path}: the .pgf format needs {tex} (matplotlib\'s '
+                                 'pgf.texsystem), which is not installed here; give .pdf or '
+                                 '.svg')
     named = [(o, os.path.realpath(getattr(args, o))) for o in ('csv', 'plot', 'log')
              if isinstance(getattr(args, o, None), str)]
     for i, (a, path_a) in enumerate(named):

@@ -18,7 +18,7 @@ from airspring_core.experiment import Experiment
 from airspring_core.response import response_figures
 from airspring_integrator import bag as bagmod
 from airspring_integrator import config
-from airspring_integrator.report import series_from_bag
+from airspring_integrator.report import TooFewSteps, series_from_bag
 
 FIGURES = ('peak_displacement', 'time_of_peak', 'period', 'steps')
 
@@ -82,7 +82,10 @@ def compare(inputs: Sequence[str] = (), simulate: Sequence[str] = (), sets: Sequ
     for item in inputs:
         path = _bag_path(item)
         record = bagmod.bag_series(path)
-        series = series_from_bag(record)
+        try:
+            series = series_from_bag(record)
+        except TooFewSteps as exc:
+            raise ValueError(f'bag {path}: {str(exc).replace("a report", "a curve")}') from None
         curves.append((_label_of_bag(path, record.parameters), str(path), series))
     first_sim = len(curves)
     for spec in simulate:

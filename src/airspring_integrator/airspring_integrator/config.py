@@ -283,9 +283,6 @@ def test_parameters(case: str = None, sets: Sequence[str] = (),
                     extra: Mapping = None) -> dict:
     """Every test parameter: defaults <- case file <- `--set` items <- `extra`, all checked."""
     values = read_case(case) if case else {}
-    if values.get('resume_from'):  # (a resumed run's case.yaml given as --case)
-        raise ValueError(f'case file {case_path(case)} sets resume_from: '
-                         f'{NOT_SET["resume_from"]}')
     values.update(parse_sets(sets))
     values.update(extra or {})
     params = resolve(PARAMETERS, values)

@@ -107,7 +107,7 @@ def report_bag(path, plot: str = None) -> dict:
     try:
         series = series_from_bag(record)
     except TooFewSteps as exc:
-        raise too_few(bag, path, exc) from None
+        raise too_few(bag, exc) from None
     out = response_figures(series)
     out.update(recorded_quality(record))
     out['case'] = record.parameters.get('case', '')
@@ -133,12 +133,12 @@ def _mark_missing(out: dict, missing: dict) -> None:
         out['missing_steps'] = {s: step_ranges(steps) for s, steps in missing.items()}
 
 
-def too_few(bag, path, exc: TooFewSteps) -> TooFewSteps:
-    """`exc` of the record of `bag` (a BagRecord, read from `path`), naming the bag and the
-    state of the last status it holds (a test that aborted before its first steps)."""
+def too_few(bag, exc: TooFewSteps) -> TooFewSteps:
+    """`exc` of the record of `bag` (a BagRecord), naming the bag and the state of the last
+    status it holds (a test that aborted before its first steps)."""
     states = [int(msg.state) for _, msg in bag.topic(topology.STATUS)]
     final = _final_state(states) if states else 'UNKNOWN (no status)'
-    return TooFewSteps(f'bag {path}: {exc} (the test ended {final})', final == 'DONE')
+    return TooFewSteps(f'bag {bag.path}: {exc} (the test ended {final})', final == 'DONE')
 
 
 def _final_state(states) -> str:
@@ -175,7 +175,7 @@ def report_structure(path, plot: str = None) -> dict:
     try:
         params = _reportable(record)
     except TooFewSteps as exc:
-        raise too_few(bag, path, exc) from None
+        raise too_few(bag, exc) from None
     exp = StructureExperiment(params)
     run = recorded_run(params, record.stroke_command, record.stroke, record.force)
     out = exp.figures(run)

@@ -150,7 +150,9 @@ def replay_table(rec, path: pathlib.Path) -> pathlib.Path:
     return path
 
 
-# What a hardware bridge started again after a crash is told (parameters.HW_PARAMETERS).
+# What a hardware bridge started again after a crash is told (parameters.HW_PARAMETERS), once
+# the test has committed step 1 (the highest step any status named: a stranger's status can
+# only make that sooner, which checks more).
 RESTARTED = 'restarted:=true'
 # How often `run` restarts a crashed rig-side node before it gives up.
 MAX_RESTARTS = 3
@@ -276,15 +278,21 @@ def _refuse_taken_port(live: Optional[tuple]) -> None:
     if live is None:
         return
     host, port = live
+    why = None
     try:
-        family, kind, proto, _, address = socket.getaddrinfo(host, port,
-                                                             type=socket.SOCK_STREAM)[0]
-        with socket.socket(family, kind, proto) as probe:
-            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            probe.bind(address)
+        addresses = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
     except OSError as exc:
-        raise PreflightError(f'--live {port}: the live view cannot listen on {host}:{port}: '
-                             f'{exc.strerror or exc}') from None
+        addresses, why = [], exc
+    for family, kind, proto, _, address in addresses:  # (the server takes the first that binds)
+        try:
+            with socket.socket(family, kind, proto) as probe:
+                probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                probe.bind(address)
+            return
+        except OSError as exc:
+            why = why or exc
+    raise PreflightError(f'--live {port}: the live view cannot listen on {host}:{port}: '
+                         f'{why.strerror or why}')
 
 
 def _refuse_missing_register_maps(params: dict, backend: str) -> None:
@@ -311,10 +319,8 @@ def _refuse_simulated_gas_on_hw(params: dict, backend: str) -> None:
     bellows simulates the air; a real specimen's is its own."""
     from airspring_core.loop import specimen_names
     names = specimen_names(params)
-    own = config.specimen_parameters(params)
     for name, kind in specimen_backends(backend, names).items():
-        if kind == 'hw' and own.get(name, {}).get('specimen_gas',
-                                                  params.get('specimen_gas')) == 'state':
+        if kind == 'hw' and params.get('specimen_gas') == 'state':
             where = f'specimen {name} on the hw backend' if name else 'the hw backend'
             raise PreflightError(f'specimen_gas=state simulates the bellows\' air, which only the '
                                  f'sim backend can; {where} drives a real specimen: use '
@@ -403,6 +409,7 @@ class _Monitor:
         self._status_pub = None
         self._request_pub = None
         self.abort_sent_at = None
+        self.committed = -1  # the highest step a status has named (RESTARTED)
         self._abort_reason = None  # the cause of abort_with, re-sent until followed
         self._abort_published_at = 0.0
         self._trigger = Trigger
@@ -413,7 +420,9 @@ class _Monitor:
         if status_stamp_ns(data) == 0:
             return  # not the integrator's (a recorder's or this monitor's abort request)
         self._last, self._last_msg = data, None
-        state = state_and_step(data)[0]
+        state, step = state_and_step(data)
+        if state != TestState.IDLE:  # (a stranger's status can only raise it: see RESTARTED)
+            self.committed = max(self.committed, step)
         now = time.monotonic()
         if state != self._shown[0] or now - self._shown[1] >= PROGRESS_PERIOD:
             self._shown = (state, now)
@@ -699,6 +708,10 @@ def run(params: dict, backend: str = 'sim', bag: Optional[str] = None,
         signal.signal(signal.SIGINT, _on_sigint)  # raises KeyboardInterrupt, and counts it
     from airspring_integrator import report as reportmod
 
+    if params.get('resume_from') and resume_last_step is None:
+        # (a resumed run's case.yaml given as --case; simulate and the others ignore it)
+        raise PreflightError(f'resume_from is set, to {params["resume_from"]} (a resumed run\'s '
+                             f'case file?): {config.NOT_SET["resume_from"]}')
     out, bag_path = prepare(params, bag, backend, run_dir)
     # (a map of backends per specimen names sim and hw only: specimen_backends)
     if compose and '=' not in backend and backend not in topology.COMPOSED:
@@ -995,8 +1008,12 @@ def _run_graph(params, backend, replayed, out, bag_path, lock, quiet, extra_env,
                     if plots_import is not None:
                         plots_import.join()  # (no fork while another thread imports)
                     again = p.restart_args
-                    if p.package == 'airspring_hw_bridge' and RESTARTED not in again:
-                        again = (*again, '-p', RESTARTED)  # (its first move is from the stroke)
+                    if p.package == 'airspring_hw_bridge' and RESTARTED not in again and \
+                            monitor is not None and monitor.committed >= 1:
+                        # (the test is under way: its first move is from the actuator's stroke;
+                        # until step 1, where a step 0 is a move to where the actuator is or to
+                        # the test's start, the bridge takes it as a new test's)
+                        again = (*again, '-p', RESTARTED)
                     procs[i] = start(p.package, p.name, *again, label=label)
                     procs.pop()  # start() appended it; it replaces the dead one in place
             # A node that refused its input since the last look (at most PROCESS_CHECK_PERIOD
