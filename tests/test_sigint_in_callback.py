@@ -14,7 +14,7 @@ from airspring_integrator import run
 
 def monitor_stub(progress):
     stub = types.SimpleNamespace(_last=None, _last_msg=None, _shown=(None, -float('inf')),
-                                 _progress=progress)
+                                 _progress=progress, committed=-1)
     stub.last = None
     return stub
 
@@ -33,8 +33,10 @@ def test_a_sigint_inside_the_status_callback_is_counted_and_raised_after_it(monk
         calls.append(run._in_status_callback(sys._getframe()))
         run._on_sigint(2, sys._getframe())  # no KeyboardInterrupt here
 
-    run._Monitor._on_status(monitor_stub(progress), status_bytes(3))
+    monitor = monitor_stub(progress)
+    run._Monitor._on_status(monitor, status_bytes(3))
     assert calls == [True] and run.SIGINTS == [1, 0]
+    assert monitor.committed == 3  # (the highest step a status named: run.RESTARTED)
     with pytest.raises(KeyboardInterrupt):
         run._raise_if_interrupted()
     assert run.SIGINTS == [1, 1]
@@ -47,3 +49,12 @@ def test_a_sigint_elsewhere_is_raised_at_once(monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         run._on_sigint(2, sys._getframe())
     assert run.SIGINTS == [1, 1]
+
+
+def test_the_monitor_keeps_the_highest_step_a_status_named():
+    # (run.RESTARTED is passed to a restarted bridge once it is 1 or more: a stranger's status
+    # naming a lower step must not take it back)
+    monitor = monitor_stub(lambda _: None)
+    for step in (0, 4, 1):
+        run._Monitor._on_status(monitor, status_bytes(step))
+    assert monitor.committed == 4
