@@ -241,15 +241,15 @@ def test_the_report_of_a_test_that_aborted_before_its_steps_names_the_bag_and_ex
     out = subprocess.run([str(executable('airspring_integrator', 'airspring')), 'report',
                           str(bag)], capture_output=True, text=True, timeout=60, cwd=tmp_path)
     assert (out.returncode, out.stdout, out.stderr) == (
-        1, '', f'airspring: bag {bag}: it holds 0 committed steps starting at step -, and a '
-        'report needs step 0 and at least two more (the test ended ABORTED)\n')
-    # compare names the bag too, as what a curve needs
+        1, '', f'airspring: bag {bag}: it holds 0 committed steps starting at step -, where '
+        'step 0 and at least two more are needed (the test ended ABORTED)\n')
+    # compare names the bag too
     out = subprocess.run([str(executable('airspring_integrator', 'airspring')), 'compare',
                           str(bag)], capture_output=True, text=True, timeout=60, cwd=tmp_path)
     if case == 'paper-step-10kN':
         assert (out.returncode, out.stderr) == (
             2, f'airspring: error: bag {bag}: it holds 0 committed steps starting at step -, '
-            'and a curve needs step 0 and at least two more\n')
+            'where step 0 and at least two more are needed\n')
 
 
 def test_bag_series_joins_committed_steps(tmp_path):

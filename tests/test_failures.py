@@ -565,7 +565,7 @@ def test_ctrl_c_at_any_moment_exits_130_and_stops_everything(tmp_path, when, bac
     print(f'\nSIGINT at {when}: exit {code}, {len(seen)} child processes seen')
     assert code == 130, stderr
     assert 'Traceback' not in stderr and 'KeyboardInterrupt' not in stderr, stderr
-    assert 'the bag holds' not in stderr  # no report error instead of the interruption
+    assert 'committed steps starting at step' not in stderr  # no report error instead of it
     assert left == [], left
     if when == 'nodes':
         assert len(seen) >= 3

@@ -85,7 +85,7 @@ def compare(inputs: Sequence[str] = (), simulate: Sequence[str] = (), sets: Sequ
         try:
             series = series_from_bag(record)
         except TooFewSteps as exc:
-            raise ValueError(f'bag {path}: {str(exc).replace("a report", "a curve")}') from None
+            raise ValueError(f'bag {path}: {exc}') from None
         curves.append((_label_of_bag(path, record.parameters), str(path), series))
     first_sim = len(curves)
     for spec in simulate:

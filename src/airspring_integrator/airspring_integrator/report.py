@@ -58,8 +58,8 @@ def _reportable(record) -> dict:
     (else TooFewSteps: `too_few` names the bag and how its test ended)."""
     if len(record) < 3 or record.step[0] != 0:
         raise TooFewSteps(f'it holds {len(record)} committed steps starting at step '
-                          f'{record.step[0] if len(record) else "-"}, and a report needs step 0 '
-                          'and at least two more')
+                          f'{record.step[0] if len(record) else "-"}, where step 0 and at least '
+                          'two more are needed')
     return config.resolve(config.PARAMETERS, {k: v for k, v in record.parameters.items()
                                               if k in config.PARAMETERS})
 
