@@ -359,6 +359,28 @@ def test_the_abort_reason_is_read_from_the_bag_when_the_monitor_missed_it(aborte
     assert _recorded_abort_reason(bag.parent / 'no-such-bag') == ''
 
 
+def test_the_abort_reason_is_read_from_the_integrators_log_when_no_status_reached_anyone(
+        aborted_bag):
+    """A test aborted before discovery matched the monitor and the recorder to the integrator
+    (a rig-side node that fails as it starts) has its final status nowhere but in the
+    integrator's log: `airspring run` reads the reason there (topology.logged_final_reason)."""
+    from airspring_core import topology
+    bag, out = aborted_bag
+    summary = json.loads(out.stdout)
+    log = (bag.parent / summary['run_dir'] / 'logs' / 'integrator.log').read_text()
+    assert topology.logged_final_reason(log) == summary['reason']
+    assert re.fullmatch(r'max_stroke exceeded at step \d+.*', summary['reason'])
+    assert topology.logged_final_reason(log, 'DONE') == ''
+    # a reason with a '; ' of its own, and the line's optional tail
+    line = ('[INFO] [1797592919.896554399] [integrator]: ' + topology.final_log_line(
+        'ABORTED', 'aborted by another node: airspring run: the recorder exited with code -9; '
+        'the record is incomplete', 3) + '; 2 answers kept until the recorder had them')
+    assert topology.logged_final_reason(f'earlier\n{line}\nlater') == (
+        'aborted by another node: airspring run: the recorder exited with code -9; the record '
+        'is incomplete')
+    assert topology.logged_final_reason('[INFO] [1.0] [integrator]: test started') == ''
+
+
 @pytest.mark.parametrize('node', ['integrator', 'rig'])
 def test_a_node_that_crashes_on_a_bug_is_named_with_its_error(tmp_path, node):
     """An uncaught exception in a node (a bug) ends its process with exit code 70, its
@@ -383,7 +405,9 @@ def test_a_node_that_crashes_on_a_bug_is_named_with_its_error(tmp_path, node):
     assert out.returncode == 1, out.stderr
     summary = json.loads(out.stdout)
     error = f'{node}: AttributeError: injected fault: no attribute _answer_topics'
-    # (a rig-side node's error comes as the abort `airspring run` requested)
+    # (a rig-side node's error comes as the abort `airspring run` requested, which the
+    # integrator follows even when it aborts before anyone else receives its status: the reason
+    # is then read from its log)
     prefix = {'integrator': '', 'rig': 'aborted by another node: airspring run: '}[node]
     assert summary['reason'] == prefix + error and summary['test_finished'] is False
     assert f'airspring: test not finished: {prefix}{error}' in out.stderr

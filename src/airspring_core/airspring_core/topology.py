@@ -383,6 +383,20 @@ EXIT_CRASHED = 70  # an unexpected exception (its traceback on stderr): a bug, n
 EXIT_INTERRUPTED = 130  # Ctrl-C (SIGINT), as a shell reports a process it ended (128 + 2)
 
 
+def final_log_line(state: str, reason: str, ignored: int) -> str:
+    """The line the integrator logs as its test ends ('test ABORTED: <reason>; 0 ignored
+    messages'), which :func:`logged_final_reason` reads back."""
+    return f'test {state}: {reason}; {ignored} ignored messages'
+
+
+def logged_final_reason(log_text: str, state: str = 'ABORTED') -> str:
+    """The reason of the last :func:`final_log_line` in a node's log for `state` ('' if none):
+    what ended a test whose final status neither a monitor nor the recorder received (an abort
+    before discovery matched them)."""
+    found = re.findall(rf'\]: test {state}: (.*); \d+ ignored messages', log_text)
+    return found[-1] if found else ''
+
+
 def recorded_publishers(nodes, specimens=('',)) -> Dict[str, int]:
     """Publishers the recorder must have matched per recorded topic before a test starts, when
     the integrator and the named rig-side ``nodes`` are up: topic -> count.

@@ -425,8 +425,8 @@ class IntegratorNode(Node):
 
     def _finished(self) -> None:
         kept = self._receipts.deferred
-        self.get_logger().info(f'test {loop.STATE_NAMES[self.loop.state]}: {self.loop.reason}; '
-                               f'{self.loop.ignored} ignored messages' + (
+        self.get_logger().info(topology.final_log_line(loop.STATE_NAMES[self.loop.state],
+                                                       self.loop.reason, self.loop.ignored) + (
                                    f'; {kept} answers kept until the recorder had them'
                                    if kept else ''))
         self.finished = True

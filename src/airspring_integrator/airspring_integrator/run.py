@@ -579,13 +579,17 @@ def _node_failure(label: str, log_path: pathlib.Path, code: int) -> str:
     return failure if failure.startswith(f'{label}: ') else f'{label}: {failure}'
 
 
-def _last_error(log_path: pathlib.Path) -> str:
-    """The last error line a node wrote to its log ('' if none)."""
+def _read_log(log_path: pathlib.Path) -> str:
+    """A node's log ('' if it cannot be read)."""
     try:
-        lines = log_path.read_text(errors='replace').splitlines()
+        return log_path.read_text(errors='replace')
     except OSError:
         return ''
-    for line in reversed(lines):
+
+
+def _last_error(log_path: pathlib.Path) -> str:
+    """The last error line a node wrote to its log ('' if none)."""
+    for line in reversed(_read_log(log_path).splitlines()):
         if 'error' in line.lower() or 'fatal' in line.lower():
             # '[ERROR] [<time>] [recorder]: text' -> 'recorder: text'; 'error: text' -> 'text'
             line = re.sub(r'^\[\w+\] \[[\d.]+\] \[([\w/.]+)\]: ', r'\1: ', line.strip())
@@ -1089,6 +1093,10 @@ def _run_graph(params, backend, replayed, out, bag_path, lock, quiet, extra_env,
             # discovery matched the monitor; the integrator waits only for the recorder): the
             # reason is the one the recorder recorded.
             reason = _recorded_abort_reason(bag_path)
+    if not reason and integrator is not None and code == topology.EXIT_ABORTED:
+        # Neither the monitor nor the recorder got the final status (an abort before discovery
+        # matched them, as for a node that fails as it starts): the integrator's log says it.
+        reason = topology.logged_final_reason(_read_log(out / 'logs' / f'{integrator.name}.log'))
     finished = summary.get('final_state') == 'DONE' and code == 0
     record_complete = bool(summary.get('complete')) and not recorder_lost
     summary['test_finished'] = finished
