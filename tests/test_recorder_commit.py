@@ -2,6 +2,7 @@
 topics included (they were committed one by one as they came)."""
 
 import contextlib
+import re
 import sqlite3
 
 from airspring_msgs.msg import (PressureMeasurement, PressureSetpoint, ReactionMeasurement,
@@ -111,3 +112,45 @@ def test_the_recorder_announces_each_final_status_it_has_committed_by_its_stamp(
             status.publish(done)
             assert spin_until(executor, lambda: finals == [0, 1_797_000_000_123_456_789], 30.0)
             assert committed(bag) == {'/status': 3}
+
+
+def test_a_recorder_that_joins_late_records_every_latched_limit_event_of_every_writer(tmp_path):
+    """Two nodes' limit events, 8 each, published before the recorder starts: each writer keeps
+    its last 10 (topology.LATCHED_QOS) and sends them all to a late reader, which keeps them all
+    (topology.reader_qos). A recorder that kept 10 of its own recorded only the newest 10 of the
+    16, so the bag lost why a test had stopped. The bag keeps the writers' QoS."""
+    from airspring_msgs.msg import LimitEvent
+    from rclpy.serialization import deserialize_message
+    with ros_node('limit_sources') as (node, executor):
+        pubs = [node.create_publisher(LimitEvent, topology.LIMIT_EVENT,
+                                      qos(topology.LATCHED_QOS)) for _ in range(2)]
+        for n in range(8):
+            for w, pub in enumerate(pubs):
+                pub.publish(LimitEvent(node=f'writer{w}', step=n, limit='max_stroke',
+                                       action=LimitEvent.ACTION_REPORT, reason=f'{w}/{n}'))
+        with recorder(tmp_path) as bag:
+            spin_until(executor, lambda: committed(bag).get('/limit_event', 0) >= 16, 60.0)
+            spin_until(executor, lambda: False, 1.0)  # (none more comes)
+            late = committed(bag)
+            # A burst to the recorder while it runs: 10 from each writer (each writer's whole
+            # history) before it has taken the first (it commits each limit event at once).
+            for n in range(8, 18):
+                for w, pub in enumerate(pubs):
+                    pub.publish(LimitEvent(node=f'writer{w}', step=n, limit='max_stroke',
+                                           action=LimitEvent.ACTION_REPORT, reason=f'{w}/{n}'))
+            spin_until(executor, lambda: committed(bag).get('/limit_event', 0) >= 36, 30.0)
+            spin_until(executor, lambda: False, 1.0)
+            counts = committed(bag)
+    assert late == {'/limit_event': 16}
+    assert counts == {'/limit_event': 36}
+    db = sqlite3.connect(f'file:{next(bag.glob("*.db3"))}?mode=ro', uri=True)
+    try:
+        events = [deserialize_message(data, LimitEvent) for data, in db.execute(
+            'SELECT data FROM messages')]
+        offered = db.execute("SELECT offered_qos_profiles FROM topics WHERE name = "
+                             "'/limit_event'").fetchone()[0]
+    finally:
+        db.close()
+    assert sorted(e.reason for e in events) == sorted(f'{w}/{n}' for w in range(2)
+                                                      for n in range(18))
+    assert re.search(r'depth: 10\n', offered) and 'history: keep_last\n' in offered  # the writers'

@@ -127,6 +127,14 @@ LATCHED_QOS = QosSpec('keep_last', 'reliable', 'transient_local', depth=10)
 # (a hardware bridge's device failure, on its writer of its own, behind ten refusals on the
 # other one). KEEP_ALL here matches the writers' KEEP_LAST (history is not a compatibility rule).
 LATCHED_READER_QOS = QosSpec('keep_all', 'reliable', 'transient_local')
+
+
+def reader_qos(spec: QosSpec) -> QosSpec:
+    """The QoS a reader of a topic whose writers offer `spec` subscribes with: the same, except
+    that a reader of a latched topic (LATCHED_QOS) keeps all it is sent (LATCHED_READER_QOS)."""
+    return LATCHED_READER_QOS if spec == LATCHED_QOS else spec
+
+
 # The test's parameters are published once, latched, for recorders.
 PARAMETERS_QOS = QosSpec('keep_last', 'reliable', 'transient_local', depth=1)
 

@@ -116,7 +116,7 @@ class LiveView:
                 schema=foxglove.Schema(name=_type_name(cls), encoding='jsonschema',
                                        data=json.dumps(schema).encode()))
             node.create_subscription(cls, topic, self._forward(topic),
-                                     qos(topology.TOPIC_QOS[topic]))
+                                     qos(topology.reader_qos(topology.TOPIC_QOS[topic])))
         # What its readers have matched: the test starts once the rig's writers have matched
         # them too (topology.MATCHED), so they do not stand in for the integrator's.
         self._match_report = MatchReport(node, topology.MATCH_REPORT)

@@ -137,8 +137,9 @@ class Recorder(Node):
             raise ValueError(str(exc)) from None
         seed = self.get_parameter('seed_bag').value
         if seed:
-            qos = {name: q for name, _, q in self._topics}
-            n = copy_committed(seed, self.writer, self.get_parameter('seed_last_step').value, qos)
+            offered = {name: q for name, _, q in self._topics}
+            n = copy_committed(seed, self.writer, self.get_parameter('seed_last_step').value,
+                               offered)
             self.get_logger().info(f'copied {n} messages of steps 0..'
                                    f'{self.get_parameter("seed_last_step").value} from {seed}')
         if storage == 'mcap':
@@ -159,13 +160,16 @@ class Recorder(Node):
         self._holding = False  # the last status recorded is HOLDING
         self._subscriptions_by_topic = {}
         self._echoes = {}  # topic -> {echo_key: count} of own publications DDS brings back
-        for name, type_name, qos in self._topics:
+        for name, type_name, offered in self._topics:
             topic = self.resolve_topic_name(name)
-            record = self._callback(topic, type_name, qos, name)
+            record = self._callback(topic, type_name, offered, name)
             if _base_name(name, self._specimens) in topology.RIG_SIDE_PUBLISHES:
                 record = self._receipted(topic, record, message_class(type_name))
+            # (the bag keeps the writers' QoS; a reader of limit events keeps every one: a burst
+            # of more than 10 from several writers would lose the oldest: topology.reader_qos)
+            reader = topology.reader_qos(topology.TOPIC_QOS[_base_name(name, self._specimens)])
             self._subscriptions_by_topic[topic] = self.create_subscription(
-                message_class(type_name), name, record, qos, raw=True)
+                message_class(type_name), name, record, qos(reader), raw=True)
         self.get_logger().info(f'recording {len(self._topics)} topics to {path} ({storage})')
         # What each subscription has matched, for the integrator's start (topology.MATCHED).
         self._match_report = MatchReport(self, topology.MATCH_REPORT,
