@@ -572,7 +572,7 @@ def test_a_bad_table_csv_is_one_line_naming_the_file_and_exit_2(tmp_path):
 def test_corrupt_bags_are_one_line_and_exit_2_for_report_and_replay(tmp_path):
     assert airspring('report', str(good_bag(tmp_path / 'good')), cwd=tmp_path).returncode == 0
     for label, bag in corrupt_bags(tmp_path):
-        for args in (('report', str(bag)),
+        for args in (('report', str(bag)), ('replay', str(bag)),
                      ('run', '--case', 'paper-step-10kN', '--backend', 'replay', '--bag',
                       str(bag))):
             out = airspring(*args, cwd=tmp_path)
@@ -595,3 +595,57 @@ def test_an_operator_request_with_no_integrator_is_one_line_and_exit_1(tmp_path)
     assert (out.returncode, out.stdout, out.stderr) == (
         1, '', 'airspring: fl/rig/activate: no node answers /nobody_here/fl/rig/activate within '
         '0.5 s\n')
+
+
+def test_replay_names_itself_in_its_errors_as_airspring_replay_and_as_its_own_command(tmp_path):
+    from airspring_integrator.processes import executable
+    missing = str(tmp_path / 'no-bag')
+    assert_one_line_exit_2(airspring('replay', missing, cwd=tmp_path), f'no bag at {missing}')
+    out = subprocess.run([str(executable('airspring_integrator', 'replay')), missing],
+                         capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert (out.returncode, out.stderr) == (2, f'replay: error: no bag at {missing}\n')
+
+
+@pytest.mark.skipif(not os.path.exists('/dev/full'), reason='needs /dev/full (Linux)')
+def test_an_output_that_fails_as_it_is_written_names_its_option(tmp_path):
+    out = airspring('simulate', '--case', 'paper-step-10kN', '--set', 'duration=0.05', '--csv',
+                    '/dev/full', cwd=tmp_path)
+    assert_one_line_exit_2(out, '--csv /dev/full: cannot write: No space left on device')
+
+
+def test_a_plot_that_cannot_be_written_names_its_file_and_closes_the_figure(tmp_path):
+    from airspring_integrator import plots
+    fig = plots.plt.figure()
+    path = tmp_path / 'gone' / 'x.png'  # (its directory removed after the options' check)
+    with pytest.raises(OSError, match=rf'^plot {re.escape(str(path))}: cannot write: No such '
+                                      r'file or directory$'):
+        plots.save(fig, path, dpi=80)
+    assert fig.number not in plots.plt.get_fignums()
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly_with_141(tmp_path):
+    """`airspring report BAG | head`: once head has gone, writing raises EPIPE; the command
+    ends as a shell reports a command that SIGPIPE ended (128 + 13), with nothing on stderr."""
+    from airspring_integrator.processes import executable
+    bag = good_bag(tmp_path / 'bag')
+    proc = subprocess.Popen([str(executable('airspring_integrator', 'airspring')), 'report',
+                             str(bag)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, cwd=tmp_path)
+    proc.stdout.close()  # the reader is gone before the first line
+    err = proc.stderr.read()
+    assert (proc.wait(timeout=120), err) == (141, '')
+
+
+def test_compare_of_records_without_a_peak_or_a_period_prints_dashes_not_nan(tmp_path):
+    """A record that never moved (all strokes 0) has no period and no peak to be relative to:
+    the table prints "-" and the JSON null (before: a ZeroDivisionError's traceback; and a
+    record too short for a period printed "nan +nan%")."""
+    bag = good_bag(tmp_path / 'still')
+    out = airspring('compare', str(bag), str(bag), cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines()[2:] == [
+        '     0.000        -           -        -         0.000  run still'] * 2
+    curves = json.loads(airspring('compare', str(bag), str(bag), '--json',
+                                  cwd=tmp_path).stdout)['curves']
+    assert [(c['period'], c['peak_displacement_deviation'], c['period_deviation'],
+             c['max_stroke_difference_relative']) for c in curves] == [(None,) * 4] * 2

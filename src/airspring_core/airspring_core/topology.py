@@ -389,6 +389,7 @@ EXIT_ABORTED = 1
 EXIT_BAD_PARAMETER = 2
 EXIT_CRASHED = 70  # an unexpected exception (its traceback on stderr): a bug, not the test's end
 EXIT_INTERRUPTED = 130  # Ctrl-C (SIGINT), as a shell reports a process it ended (128 + 2)
+EXIT_BROKEN_PIPE = 141  # the CLI's output pipe closed by its reader (128 + SIGPIPE 13)
 
 
 def final_log_line(state: str, reason: str, ignored: int) -> str:

@@ -2,7 +2,8 @@
 
 Errors in what the user typed are one line on stderr and exit code 2, never a traceback.
 Exit codes: 0 done; 1 a test aborted or its record is incomplete; 2 bad input found before
-anything started; 130 interrupted (Ctrl-C), at any moment.
+anything started; 130 interrupted (Ctrl-C), at any moment; 141 (quietly) when the reader of its
+output goes away (`airspring report BAG | head`), as a shell reports it for other commands.
 """
 
 import signal
@@ -46,7 +47,7 @@ try:  # noqa: E402 (after the signal handler on purpose)
     from airspring_core.schemes.newmark import AccuracyWarning
     from airspring_integrator.report import to_json
     from airspring_core.static import solve_displacement_controlled
-    from airspring_core.topology import EXIT_INTERRUPTED
+    from airspring_core.topology import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED
 except (KeyboardInterrupt, ImportError) as exc:  # Ctrl-C during the imports: no traceback
     if not interrupted(exc):
         raise
@@ -68,12 +69,16 @@ class UsageError(Exception):
 
 
 def _write_csv(path, columns: dict) -> None:
+    """Write `columns` to --csv `path`; an OSError names the option (a full disk)."""
     names = list(columns)
-    with open(path, 'w', newline='') as f:
-        w = csv.writer(f)
-        w.writerow(names)
-        for row in zip(*(columns[n] for n in names)):
-            w.writerow([repr(float(v)) for v in row])
+    try:
+        with open(path, 'w', newline='') as f:
+            w = csv.writer(f)
+            w.writerow(names)
+            for row in zip(*(columns[n] for n in names)):
+                w.writerow([repr(float(v)) for v in row])
+    except OSError as exc:
+        raise OSError(f'--csv {path}: cannot write: {exc.strerror or exc}') from None
 
 
 def _params(args, extra=None) -> dict:
@@ -406,8 +411,9 @@ def cmd_replay(args) -> int:
         argv += ['--wait-for-subscribers', str(args.wait_for_subscribers)]
     live = _live(args)
     if live is None:
-        return replay.main(argv)
-    return replay.with_live_view(live, lambda: replay.main(argv))
+        return replay.main(argv, prog='airspring')
+    return replay.with_live_view(live, lambda: replay.main(argv, prog='airspring'),
+                                 prog='airspring')
 
 
 def cmd_operator(args) -> int:
@@ -744,6 +750,10 @@ def main(argv=None) -> int:
         if interrupted(exc):  # (e.g. a Ctrl-C while `run` imported rclpy: its nodes are stopped)
             print('airspring: interrupted', file=sys.stderr)
             return EXIT_INTERRUPTED
+        if isinstance(exc, BrokenPipeError):  # (`airspring report BAG | head`): quietly
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())  # (nor again as the interpreter exits)
+            return EXIT_BROKEN_PIPE
         if not isinstance(exc, (ValueError, UsageError, FileNotFoundError, OSError)):
             raise  # (argparse's SystemExit included)
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__

@@ -9,6 +9,7 @@ period deviations and the largest stroke difference over the common time span, r
 reference's peak.
 """
 
+import math
 import pathlib
 from typing import Sequence
 
@@ -106,13 +107,16 @@ def compare(inputs: Sequence[str] = (), simulate: Sequence[str] = (), sets: Sequ
     ref, ref_series = figures[reference], curves[reference][2]
     for f, (_, _, s) in zip(figures, curves):
         for key in ('peak_displacement', 'period'):
-            f[f'{key}_deviation'] = (f[key] / ref[key] - 1.0) if f[key] and ref[key] else None
+            f[f'{key}_deviation'] = (f[key] / ref[key] - 1.0) if _known(f[key]) and \
+                _known(ref[key]) and ref[key] != 0 else None
         t_end = min(s.t[-1], ref_series.t[-1])
         keep = s.t <= t_end
         u_ref = np.interp(s.t[keep], ref_series.t, ref_series.u)
         f['max_stroke_difference'] = float(np.max(np.abs(s.u[keep] - u_ref)))
+        # (None against a reference that never moved: no scale to be relative to)
         f['max_stroke_difference_relative'] = f['max_stroke_difference'] / abs(
-            ref['peak_displacement'])
+            ref['peak_displacement']) if _known(ref['peak_displacement']) and \
+            ref['peak_displacement'] != 0 else None
     out = {'reference': ref['label'], 'curves': figures}
     if plot:
         compare_plot([(label, s, i >= first_sim) for i, (label, _, s) in enumerate(curves)],
@@ -124,9 +128,8 @@ def compare(inputs: Sequence[str] = (), simulate: Sequence[str] = (), sets: Sequ
 def compare_plot(curves, path) -> None:
     """(a) stroke vs time, (b) restoring force vs stroke; numerical solutions dashed, one
     legend under both panels. `curves`: (label, Series, is_simulation)."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    from airspring_integrator import plots  # (Agg, no display)
+    plt = plots.plt
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9.0, 4.2))
     for label, s, sim in curves:
@@ -143,8 +146,13 @@ def compare_plot(curves, path) -> None:
         ax.grid(True, alpha=0.4)
     fig.legend(loc='lower center', ncol=2, fontsize='small', frameon=False)
     fig.tight_layout(rect=(0, 0.06 * ((len(curves) + 1) // 2) + 0.02, 1, 1))
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
+    plots.save(fig, path, dpi=80)
+
+
+def _known(v) -> bool:
+    """Whether figure `v` was found: not None nor NaN (a record too short for a period has
+    none; the JSON says null, the table "-")."""
+    return v is not None and math.isfinite(v)
 
 
 def print_table(out: dict) -> None:
@@ -153,8 +161,8 @@ def print_table(out: dict) -> None:
           'curve')
     for f in out['curves']:
         def pct(v):
-            return f'{v * 100:+7.2f}%' if v is not None else '       -'
-        period = f'{f["period"] * 1e3:11.3f}' if f['period'] else f'{"-":>11}'
+            return f'{v * 100:+7.2f}%' if _known(v) else '       -'
+        period = f'{f["period"] * 1e3:11.3f}' if _known(f['period']) else f'{"-":>11}'
         print(f'{f["peak_displacement"] * 1e3:10.3f} {pct(f["peak_displacement_deviation"])} '
               f'{period} {pct(f["period_deviation"])} '
               f'{f["max_stroke_difference"] * 1e3:13.3f}  {f["label"]}')

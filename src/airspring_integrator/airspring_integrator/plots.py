@@ -6,6 +6,17 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
 
+def save(fig, path, dpi: int) -> None:
+    """Write `fig` to `path` and close it; an OSError names the plot's file (a full disk, a
+    device that refuses writes): "plot report.png: cannot write: No space left on device"."""
+    try:
+        fig.savefig(path, dpi=dpi)
+    except OSError as exc:
+        raise OSError(f'plot {path}: cannot write: {exc.strerror or exc}') from None
+    finally:
+        plt.close(fig)
+
+
 def curve_plot(curves, path, title=''):
     """Fig. 5 style: force vs stroke, one line per (label, stroke [m], force [N])."""
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
@@ -18,8 +29,7 @@ def curve_plot(curves, path, title=''):
     ax.grid(True, alpha=0.4)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save(fig, path, dpi=120)
 
 
 def response_plot(runs, path, title=''):
@@ -43,8 +53,7 @@ def response_plot(runs, path, title=''):
             ax.legend()
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save(fig, path, dpi=120)
 
 
 # Pixel columns of a report panel's time axis; a line keeps at most 2 points per column.
@@ -117,6 +126,5 @@ def report_plot(panels, text: str, path, title: str = '', columns: int = REPORT_
         ax.axis('off')
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path, dpi=110)
     return drawn

@@ -106,9 +106,10 @@ def replay(bag, rate: float = 1.0, topics: Optional[Sequence[str]] = None,
     return published
 
 
-def with_live_view(live: tuple, play) -> int:
+def with_live_view(live: tuple, play, prog: str = 'replay') -> int:
     """Run `play()` (a replay) with the live view (live.py) serving its topics on
-    live = (host, port); the view has no services (a replay has no test to pause)."""
+    live = (host, port); the view has no services (a replay has no test to pause). An error
+    is one line, "<prog>: error: ..."."""
     from airspring_integrator import live as livemod
     from airspring_integrator.processes import NodeProcess
 
@@ -126,7 +127,7 @@ def with_live_view(live: tuple, play) -> int:
             log.seek(0)
             why = [ln.split('error: ', 1)[1] for ln in log.read().splitlines()
                    if 'error: ' in ln]
-            print(f'error: the live view did not start on {livemod.url(host, port)}: '
+            print(f'{prog}: error: the live view did not start on {livemod.url(host, port)}: '
                   f'{why[-1] if why else f"exit code {view.poll()}"}', file=sys.stderr)
             return 2  # nothing was replayed
         print(f'replay: live view {livemod.url(host, port)} (Foxglove WebSocket)',
@@ -137,8 +138,9 @@ def with_live_view(live: tuple, play) -> int:
         log.close()
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Console script: `replay BAG [--rate X] [--topics T ...] [--ros-args ...]`."""
+def main(argv: Optional[Sequence[str]] = None, prog: str = 'replay') -> int:
+    """Console script: `replay BAG [--rate X] [--topics T ...] [--ros-args ...]`. An error is
+    one line, "<prog>: error: ..." (`airspring replay` passes prog 'airspring'), exit 2."""
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = ArgumentParser(prog='replay', description='Replay an airspring test bag.')
     parser.add_argument('bag', metavar='BAG', help='bag directory')
@@ -151,7 +153,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         replay(options.bag, options.rate, options.topics, args=['replay', *argv],
                wait_for_subscribers=options.wait_for_subscribers)
     except (FileNotFoundError, ValueError, TimeoutError) as exc:
-        print(f'error: {exc}', file=sys.stderr)
+        print(f'{prog}: error: {exc}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # (as every command's Ctrl-C: nothing more is published)
         return EXIT_INTERRUPTED
