@@ -466,7 +466,7 @@ def test_replay_rejects_bad_input(tmp_path, timed_bag):
                  [str(timed_bag), '--topics', 'nope']):
         proc = subprocess.run([replay, *argv], capture_output=True, text=True, timeout=30)
         assert proc.returncode == 2, argv
-        assert proc.stderr.startswith('error: ') and proc.stderr.count('\n') == 1, proc.stderr
+        assert proc.stderr.startswith('replay: error: ') and proc.stderr.count('\n') == 1, proc.stderr
 
 
 def test_a_bag_s_own_definitions_suffice_and_partial_ones_fall_back_to_the_stock_types(
@@ -534,3 +534,27 @@ def test_the_writer_s_types_are_the_stock_store_s_without_it(tmp_path):
     writer.close()
     (_, msg), = read_bag(tmp_path / 'bag').topics['/count']
     assert msg.data == 42
+
+
+def test_a_run_whose_bag_gives_no_report_names_its_final_state_as_the_report_does(tmp_path):
+    """`airspring run`'s summary of a bag too short for a report (run._partial_summary) says
+    how the test ended in the report's words (report.final_state): a last status RUNNING with
+    none after is "INTERRUPTED (last status RUNNING)" in both (the summary said "RUNNING")."""
+    from airspring_integrator import config
+    from airspring_integrator.report import TooFewSteps
+    from airspring_integrator.run import _partial_summary
+
+    bag = tmp_path / 'bag'
+    params = config.test_parameters('paper-step-10kN')
+    with BagWriter(bag, custom_data={'test_parameters': json.dumps(params)}) as writer:
+        for step in (0, 1):
+            writer.write('/status', 'airspring_msgs/msg/TestStatus',
+                         airspring_ros.qos(topology.STATUS_QOS), step + 1,
+                         serialize_message(Status(state=Status.STATE_RUNNING, step=step)))
+    out = subprocess.run([str(executable('airspring_integrator', 'airspring')), 'report',
+                          str(bag)], capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert out.returncode == 1 and out.stderr.endswith(
+        '(the test ended INTERRUPTED (last status RUNNING))\n'), out.stderr
+    summary = _partial_summary(bag, TooFewSteps('too few'))
+    assert summary['final_state'] == 'INTERRUPTED (last status RUNNING)'
+    assert _partial_summary(tmp_path / 'none', TooFewSteps('no bag'))['final_state'] == 'UNKNOWN'

@@ -116,7 +116,7 @@ def report_bag(path, plot: str = None) -> dict:
     out['bag'] = str(path)
     out['complete'] = bool(record.complete)
     _mark_missing(out, missing_steps(bag, ('',)))
-    out['final_state'] = _final_state(record.state)
+    out['final_state'] = final_state(record.state)
     out['test_finished'] = out['final_state'] == 'DONE'
     out.update(_rates(bag))
     if plot:
@@ -137,11 +137,14 @@ def too_few(bag, exc: TooFewSteps) -> TooFewSteps:
     """`exc` of the record of `bag` (a BagRecord), naming the bag and the state of the last
     status it holds (a test that aborted before its first steps)."""
     states = [int(msg.state) for _, msg in bag.topic(topology.STATUS)]
-    final = _final_state(states) if states else 'UNKNOWN (no status)'
+    final = final_state(states) if states else 'UNKNOWN (no status)'
     return TooFewSteps(f'bag {bag.path}: {exc} (the test ended {final})', final == 'DONE')
 
 
-def _final_state(states) -> str:
+def final_state(states) -> str:
+    """The test's final state from its recorded statuses' states (bag.STATE_NONE ignored):
+    the last one's name, "INTERRUPTED (last status …)" if that one is not final, "UNKNOWN"
+    if there is none."""
     states = [s for s in states if s != bagmod.STATE_NONE]
     final = TestState(states[-1]).name if states else 'UNKNOWN'
     if states and not TestState(states[-1]).final:
@@ -162,7 +165,7 @@ def report_structure(path, plot: str = None) -> dict:
 
     bag = bagmod.as_record(path)
     record = specimen_series(bag)
-    final_state = _final_state(record.state)
+    final = final_state(record.state)
     missing = missing_steps(bag, record.specimens)
     # The scheme is replayed through the recorded forces: only up to the first step missing
     record = before_missing(record, missing)
@@ -184,7 +187,7 @@ def report_structure(path, plot: str = None) -> dict:
     out['bag'] = bag.path
     out['complete'] = bool(record.complete)
     _mark_missing(out, missing)
-    out['final_state'] = final_state
+    out['final_state'] = final
     out['test_finished'] = out['final_state'] == 'DONE'
     out.update(_rates(bag))
     if plot:

@@ -599,19 +599,19 @@ def _last_error(log_path: pathlib.Path) -> str:
 
 def _partial_summary(bag_path, exc: Exception) -> dict:
     """What can be said of a run whose bag yields no report (too few steps, unreadable)."""
-    from airspring_integrator.bag import bag_series
+    from airspring_integrator.bag import bag_series, read_bag
+    from airspring_integrator.report import final_state
 
     out = {'steps': 0, 'bag': str(bag_path), 'complete': False, 'final_state': 'UNKNOWN',
            'report_error': ' '.join(str(exc).split()), 'committed_steps': 0}
-    try:
+    try:  # (how the test ended, as `airspring report` says it: from every recorded status)
+        out['final_state'] = final_state([int(msg.state) for _, msg in
+                                          read_bag(bag_path).topic(topology.STATUS)])
         rec = bag_series(bag_path)
     except (ValueError, OSError):
         return out
     out['committed_steps'] = len(rec)
-    states = [int(s) for s in rec.state if s >= 0]
     out.update(steps=max(len(rec) - 1, 0), complete=bool(rec.complete))
-    if states:
-        out['final_state'] = TestState(states[-1]).name
     if rec.complete:
         del out['report_error']  # a whole record, only too short for the figures
     return out
