@@ -17,6 +17,7 @@ is in docs/safety.md.
 import hashlib
 import hmac
 import json
+import operator
 import os
 import secrets
 import stat
@@ -168,7 +169,31 @@ class _Layout:
             self._fields.append((name, _KINDS[kind][1]))
         self._struct = struct.Struct(''.join(fmt))
 
-    def pack(self, msg) -> bytes:
+        self.pack = self._specialized() or self._pack
+
+    def _specialized(self):
+        """`pack` for one to three fields as one closure (attrgetter, no loop): the same bytes."""
+        pack, c, f = self._struct.pack, self._constants, [conv for _, conv in self._fields]
+        get = operator.attrgetter(*(name for name, _ in self._fields))
+        if len(f) == 1:
+            return lambda msg: pack(c[0], f[0](get(msg)))
+        if len(f) == 2:
+            c0, c1, f0, f1 = c[0], c[1], f[0], f[1]
+
+            def pack2(msg):
+                a, b = get(msg)
+                return pack(c0, f0(a), c1, f1(b))
+            return pack2
+        if len(f) == 3:
+            c0, c1, c2, f0, f1, f2 = c[0], c[1], c[2], f[0], f[1], f[2]
+
+            def pack3(msg):
+                a, b, d = get(msg)
+                return pack(c0, f0(a), c1, f1(b), c2, f2(d))
+            return pack3
+        return None
+
+    def _pack(self, msg) -> bytes:
         values = []
         for text, (name, convert) in zip(self._constants, self._fields):
             values += (text, convert(getattr(msg, name)))
@@ -184,6 +209,11 @@ def tag_bytes(tag) -> bytes:
     return bytes(bytearray(int(b) & 0xFF for b in tag))
 
 
+# Tags remembered per test's credentials (a few steps of a vehicle's messages).
+RECENT_TAGS = 256
+_RECENT = {}  # Credentials -> {canonical bytes: tag}
+
+
 class Signer:
     """Tags and verifies the messages of one test.
 
@@ -196,6 +226,10 @@ class Signer:
         # already hashed) and hashes the message only, the same tag as hmac.digest's.
         self._keyed = hmac.new(credentials.secret, digestmod=hashlib.sha256)
         self._layouts = {}  # (type name, topic) -> _Layout under this test's id
+        # canonical bytes -> tag of the last messages tagged under these credentials in this
+        # process (every Signer of them: a composed process's nodes), so that a check of a
+        # message tagged here computes no HMAC again (the same tag: HMAC is a function)
+        self._recent = _RECENT.setdefault(credentials, {})
 
     def canonical(self, type_name: str, topic: str, msg) -> bytes:
         """`canonical_bytes(type_name, self.test_id, topic, msg)`, packed in one call
@@ -207,16 +241,28 @@ class Signer:
 
     def tag(self, type_name: str, topic: str, msg) -> bytes:
         """HMAC-SHA256 of `msg`'s canonical bytes on `topic` under this test's id (32 bytes)."""
+        return self._tag(self.canonical(type_name, topic, msg))
+
+    def _tag(self, data: bytes) -> bytes:
         mac = self._keyed.copy()
-        mac.update(self.canonical(type_name, topic, msg))
+        mac.update(data)
         return mac.digest()
+
+    def _remember(self, data: bytes, tag: bytes) -> None:
+        recent = self._recent
+        recent[data] = tag
+        if len(recent) > RECENT_TAGS:
+            del recent[next(iter(recent))]
 
     def sign(self, type_name: str, topic: str, msg):
         """Set `msg.test_id` and `msg.tag` for publication on `topic` (fully qualified);
         returns msg."""
         msg.test_id = self.test_id
         # The field's own type (rclpy's and rosbags' uint8[32]): no per-element conversion.
-        msg.tag = np.frombuffer(self.tag(type_name, topic, msg), dtype=np.uint8).copy()
+        data = self.canonical(type_name, topic, msg)
+        tag = self._tag(data)
+        self._remember(data, tag)
+        msg.tag = np.frombuffer(tag, dtype=np.uint8).copy()
         return msg
 
     def check(self, type_name: str, topic: str, msg) -> str:
@@ -231,7 +277,11 @@ class Signer:
             got = tag_bytes(getattr(msg, 'tag', b''))
         except (TypeError, ValueError):
             return 'unreadable tag'
-        if not hmac.compare_digest(got, self.tag(type_name, topic, msg)):
+        data = self.canonical(type_name, topic, msg)
+        expected = self._recent.get(data)
+        if expected is None:
+            expected = self._tag(data)
+        if not hmac.compare_digest(got, expected):
             return 'bad tag'
         return ''
 

@@ -89,6 +89,27 @@ def test_a_signed_message_verifies_and_any_change_breaks_it(creds):
     assert signer.check(CMD, TOPIC, forger.sign(CMD, TOPIC, command())) == 'bad tag'
 
 
+def test_a_check_takes_the_tag_remembered_from_signing_and_computes_a_forgotten_one(creds):
+    # Signers of one test's credentials in one process (a composed process's nodes) remember
+    # the last RECENT_TAGS tags they made, by canonical bytes: a check of a message tagged here
+    # computes no HMAC again, with the same verdict (HMAC is a function of those bytes).
+    a, b = auth.Signer(creds), auth.Signer(creds)
+    msgs = [a.sign(CMD, TOPIC, command(step=n)) for n in range(auth.RECENT_TAGS + 10)]
+    recent = auth._RECENT[creds]
+    assert len(recent) == auth.RECENT_TAGS  # the oldest 10 forgotten
+    assert b.canonical(CMD, TOPIC, msgs[0]) not in recent
+    assert b.canonical(CMD, TOPIC, msgs[-1]) in recent
+    assert [b.check(CMD, TOPIC, m) for m in msgs] == [''] * len(msgs)
+    want = hmac.new(creds.secret, b.canonical(CMD, TOPIC, msgs[-1]), hashlib.sha256).digest()
+    assert recent[b.canonical(CMD, TOPIC, msgs[-1])] == want
+    for m in (msgs[0], msgs[-1]):  # forgotten and remembered: a changed tag is refused
+        forged = SimpleNamespace(**{**vars(m), 'tag': [1] * 32})
+        assert b.check(CMD, TOPIC, forged) == 'bad tag'
+    # another test's signers remember their own
+    other = auth.Credentials('fedcba9876543210', creds.secret)
+    assert auth.Signer(other).check(CMD, TOPIC, msgs[-1]).startswith('test id')
+
+
 def test_secret_file_round_trip_mode_0600(tmp_path, creds):
     path = tmp_path / 'secret'
     old = os.umask(0)

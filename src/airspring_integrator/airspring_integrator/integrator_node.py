@@ -73,6 +73,7 @@ class IntegratorNode(Node):
 
     def __init__(self):
         super().__init__('integrator')
+        self._name = self.get_name()  # (rclpy's get_name is a C call of about 1 µs, per answer)
         params = declare(self, tuple(config.PARAMETERS.values()))
         self.loop = loop.PseudoDynamicLoop(params)
         self.params = params
@@ -209,7 +210,7 @@ class IntegratorNode(Node):
         side without the test's secret): never given to the loop, counted in the status's
         rejected_messages and reported as a LimitEvent (ACTION_REPORT); the test goes on and
         waits for the rig side's own answer."""
-        name = self.get_name()
+        name = self._name
         refusal = interlock.tag_refusal(name, self._signer, type_name, topic, msg,
                                            self._rejected.get(name, 0))
         if refusal is None:

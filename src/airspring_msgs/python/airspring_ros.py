@@ -205,7 +205,8 @@ def now_ns(clock) -> int:
     """The reading [ns] of `clock` (a node's ROS clock): `time.time_ns()` unless simulated time
     is on, the same clock (CLOCK_REALTIME) as rcl's system time without building an rclpy Time
     (a stamp per message, several messages a step); with simulated time, the clock's own."""
-    if clock.ros_time_is_active:
+    # (the clock's flag read without rclpy's property and its handle context: 0.3 against 1 µs)
+    if clock.handle.get_ros_time_override_is_enabled():
         return clock.now().nanoseconds
     return time.time_ns()
 
@@ -422,6 +423,7 @@ class LocalDelivery:
                  quiet: Iterable[str] = ()):
         self._queue = deque()
         self._draining = False
+        self._epoch = 0  # drains begun (LocalDelivery._tee reads DDS match counts once per drain)
         self.callbacks: Dict[str, List[Callable]] = {}
         self.dds_writes = 0  # publications written to DDS (some other process reads them)
         self.local_records = 0  # publications given to a recorder in this process instead
@@ -480,11 +482,20 @@ class LocalDelivery:
         """`own`: the DDS subscriptions of this process to the topic (a recorder's, a status
         watch): more readers than those are another process's."""
 
+        cached = [-1, 0]  # [drain epoch, DDS readers then]
+
+        def readers() -> int:
+            # (DDS's match count, read once per drain: a reader matched since the last drain
+            # gets what is published from the next one on, at most BUDGET s later)
+            if cached[0] != self._epoch:
+                cached[0], cached[1] = self._epoch, dds_readers()
+            return cached[1]
+
         def publish(msg) -> None:
             if quiet:
-                to_dds = dds_readers() > own
+                to_dds = readers() > own
             else:
-                to_dds = not records or (dds_readers() > own and (due is None or due(msg)))
+                to_dds = not records or (readers() > own and (due is None or due(msg)))
             for record in records:  # recorded now, in publication order
                 record(msg, to_dds)
             if to_dds:
@@ -507,6 +518,7 @@ class LocalDelivery:
         if self._draining:
             return
         self._draining = True
+        self._epoch += 1
         try:
             deadline = time.monotonic() + self.BUDGET
             while self._queue:
