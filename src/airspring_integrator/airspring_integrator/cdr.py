@@ -12,6 +12,7 @@ struct of a message is compiled once per tuple of its strings' lengths (a few pe
 test's id and frame ids do not change, a status's reason rarely).
 """
 
+import operator
 import re
 import struct
 from types import SimpleNamespace
@@ -43,38 +44,58 @@ class Encoder:
                 raise ValueError(f'field {name} of type {kind} is not flat')
             self._fields.append((name, int(match.group(1))))
         self._layouts: Dict[tuple, struct.Struct] = {}
+        self.encode = self._generate()
 
-    def encode(self, msg) -> Optional[bytes]:
-        values = [ENCAPSULATION]
-        lengths = []
-        for name, kind in self._fields:
-            value = getattr(msg, name)
+    def _generate(self) -> Callable[[object], Optional[bytes]]:
+        """`encode` as straight-line code for this type (no loop over the fields, each read
+        once, as dataclasses generate theirs): the bytes of the loop it replaced, in 2.0 us
+        against 3.2 for a ReactionMeasurement (timeit, min of 5 x 20,000)."""
+        names = [f'f{i}' for i in range(len(self._fields))]
+        lines, values, texts = [], ['ENCAPSULATION'], []
+        for (name, kind), var in zip(self._fields, names):
             if kind == 'std_msgs/Header':
-                text = value.frame_id.encode('utf-8')
-                if b'\0' in text:
-                    return None
-                lengths.append(len(text))
-                values += (value.stamp.sec, value.stamp.nanosec, len(text) + 1, text)
+                lines += [f'{var}s = {var}.stamp', f'{var}t = {var}.frame_id.encode("utf-8")']
+                texts.append(f'{var}t')
+                values += [f'{var}s.sec', f'{var}s.nanosec', f'len({var}t) + 1', f'{var}t']
             elif kind == 'string':
-                text = value.encode('utf-8')
-                if b'\0' in text:
-                    return None
-                lengths.append(len(text))
-                values += (len(text) + 1, text)
+                lines.append(f'{var}t = {var}.encode("utf-8")')
+                texts.append(f'{var}t')
+                values += [f'len({var}t) + 1', f'{var}t']
             elif isinstance(kind, int):
-                data = value.tobytes() if hasattr(value, 'tobytes') else bytes(value)
-                if len(data) != kind:  # (rclpy refuses it too)
-                    raise ValueError(f'field {name} holds {len(data)} bytes, not {kind}')
-                values.append(data)
+                lines += [f'{var}b = {var}.tobytes() if hasattr({var}, "tobytes") else '
+                          f'bytes({var})',
+                          f'if len({var}b) != {kind}:  # (rclpy refuses it too)',
+                          f'    raise ValueError(f"field {name} holds {{len({var}b)}} bytes, '
+                          f'not {kind}")']
+                values.append(f'{var}b')
             else:
-                values.append(value)
-        key = tuple(lengths)
-        layout = self._layouts.get(key)
-        if layout is None:
-            layout = self._compile(key)
-            if len(self._layouts) < MAX_LAYOUTS:
-                self._layouts[key] = layout
-        return layout.pack(*values)
+                values.append(var)
+        if texts:
+            lines.append(f'if {" or ".join(repr(chr(0).encode()) + " in " + t for t in texts)}:')
+            lines.append('    return None')
+        key = f'({"".join(f"len({t}), " for t in texts)})'
+        source = '\n    '.join([
+            'def encode(msg):',
+            f'{", ".join(names)}{"," if len(names) == 1 else ""} = get(msg)',
+            *lines,
+            f'key = {key}',
+            'layout = layouts.get(key)',
+            'if layout is None:',
+            '    layout = layout_of(key)',
+            f'return layout.pack({", ".join(values)})'])
+        scope = {'get': operator.attrgetter(*(name for name, _ in self._fields)),
+                 'layouts': self._layouts, 'layout_of': self._layout_of,
+                 'ENCAPSULATION': ENCAPSULATION}
+        if len(self._fields) == 1:
+            scope['get'] = (lambda msg, get=scope['get']: (get(msg),))
+        exec(source, scope)
+        return scope['encode']
+
+    def _layout_of(self, key: tuple) -> struct.Struct:
+        layout = self._compile(key)
+        if len(self._layouts) < MAX_LAYOUTS:
+            self._layouts[key] = layout
+        return layout
 
     def _compile(self, lengths: tuple) -> struct.Struct:
         fmt = ['<4s']

@@ -108,6 +108,13 @@ def test_a_type_that_is_not_flat_falls_back_to_rclpys_serialization():
                                Float64MultiArray).data.tolist() == [1.0, 2.0]
 
 
+def test_one_field_types_are_rclpys_bytes():
+    # (the generated encoder of a single field: no tuple from the field getter)
+    from std_msgs.msg import Int64, String
+    for msg in (Int64(data=-5), Int64(data=2**63 - 1), String(data=''), String(data='h\u00e9')):
+        assert cdr.encoder(type(msg)).encode(msg) == serialize_message(msg), msg
+
+
 def test_a_tag_of_the_wrong_size_is_refused_not_cut_or_padded():
     cls = message_class('airspring_msgs/msg/DisplacementCommand')
     msg = cls(step=1)
