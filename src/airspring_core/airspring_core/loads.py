@@ -70,6 +70,8 @@ class StepLoad:
         object.__setattr__(self, 't0', finite('t0', self.t0, 's'))
 
     def __call__(self, t):
+        if type(t) is float:  # (the loop's one time a step: the same value, without numpy)
+            return self.force if t >= self.t0 else 0.0
         t = np.asarray(t, dtype=float)
         return _out(t, np.where(t >= self.t0, self.force, 0.0))
 

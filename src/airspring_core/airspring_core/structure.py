@@ -17,6 +17,8 @@ from typing import Callable, Tuple
 
 import numpy as np
 
+from airspring_core.validation import all_finite
+
 
 @dataclass(frozen=True)
 class Structure:
@@ -89,7 +91,7 @@ class Structure:
         f = self.load(t)
         if type(f) is not np.ndarray or f.dtype != np.float64 or f.shape != (self.n_dofs,):
             f = np.asarray(f, dtype=float).reshape(self.n_dofs)
-        if not np.isfinite(f).all():
+        if not all_finite(f):
             raise ValueError(f'{self.name}: load returned {f!r} N at t = {t!r} s')
         object.__setattr__(self, '_last_force', (t, f))
         return f

@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 
+SMALL = 16  # arrays of at most this many elements are checked element by element (finite_array)
+
 
 def _unit(unit: str) -> str:
     return f' {unit}' if unit else ''
@@ -42,15 +44,22 @@ def non_negative(name: str, value, unit: str = '') -> float:
     return x
 
 
+def all_finite(x: np.ndarray) -> bool:
+    """Whether every element of float array `x` is finite: for a few elements (the loop's
+    forces, every step) math's test, 0.3 us against numpy's 1.7."""
+    if x.size <= SMALL:
+        return all(map(math.isfinite, x.reshape(-1).tolist()))
+    return bool(np.isfinite(x).all())
+
+
 def finite_array(name: str, value, unit: str = '', shape=None) -> np.ndarray:
     '''Return ``value`` as a finite float ndarray (broadcast to ``shape`` if given).'''
     try:
         x = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f'{name} must be real numbers{_bracket(unit)}, got {value!r}') from None
-    bad = ~np.isfinite(x)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
+    if not all_finite(x):
+        i = int(np.flatnonzero(~np.isfinite(x))[0])
         raise ValueError(
             f'{name} must be finite, got {float(x.flat[i])!r}{_unit(unit)} (element {i})')
     if shape is not None:

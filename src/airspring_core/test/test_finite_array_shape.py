@@ -1,7 +1,10 @@
 """finite_array with a shape: a value already of that shape is copied (as a broadcast one is),
 so a caller that keeps the result never shares the caller's array, and the values are exact."""
 
+import math
+
 import numpy as np
+import pytest
 
 from airspring_core import validation as v
 
@@ -23,3 +26,17 @@ def test_a_broadcast_value_and_a_list_give_the_same_array():
     a = np.arange(6.0).reshape(2, 3)[:, ::2]  # not contiguous, already of the shape
     got = v.finite_array('r', a, 'N', (2, 2))
     assert got.tolist() == a.tolist() and got is not a
+
+
+@pytest.mark.parametrize('size', [1, 2, v.SMALL, v.SMALL + 1, 100])
+@pytest.mark.parametrize('bad', [math.nan, math.inf, -math.inf])
+def test_a_non_finite_element_is_named_by_its_index_for_small_and_large_arrays(size, bad):
+    # (arrays of up to SMALL elements are tested element by element, larger ones by numpy)
+    for at in sorted({0, size // 2, size - 1}):
+        x = [1e308] * size  # (finite, and their sum is not)
+        x[at] = bad
+        with pytest.raises(ValueError, match=rf'^r must be finite, got {bad!r} N \(element '
+                                             rf'{at}\)$'):
+            v.finite_array('r', x, 'N')
+    assert v.finite_array('r', [1e308] * size, 'N').tolist() == [1e308] * size
+    assert v.finite_array('r', [[-1.0]] * size, 'N').shape == (size, 1)

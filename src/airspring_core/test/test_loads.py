@@ -148,3 +148,14 @@ def test_make_load_builds_every_case(tmp_path):
 def test_make_load_validation(params, message):
     with pytest.raises(ValueError, match=message):
         make_load(params)
+
+
+def test_a_step_load_of_a_python_float_is_its_value_of_the_numpy_path():
+    # (a float time, as the loop asks once a step, skips numpy: the same value and type)
+    load = StepLoad(10_000.0, 0.002)
+    for t in (-1.0, 0.0, 0.002 - 1e-18, 0.002, math.nextafter(0.002, 1.0), 5.0, math.nan,
+              math.inf, -math.inf):
+        fast, slow = load(t), load(np.float64(t))
+        assert type(fast) is float and type(slow) is float
+        assert fast == slow == (10_000.0 if t >= 0.002 else 0.0), t
+    assert_array_equal(load(np.array([0.0, 0.002, 1.0])), [0.0, 10_000.0, 10_000.0])

@@ -40,7 +40,8 @@ from airspring_core.schemes import SchemeState, make_scheme, register
 from airspring_core.stiffness import StiffnessEstimator, check_source
 from airspring_core.structure import Structure
 from airspring_core.structures import sdof
-from airspring_core.validation import finite, finite_array, non_negative, positive, positive_array
+from airspring_core.validation import (all_finite, finite, finite_array, non_negative, positive,
+                                      positive_array)
 
 __all__ = [
     'AccuracyWarning',
@@ -361,7 +362,7 @@ class NewmarkScheme:
             a_pred = _predict_acceleration(self._m, self._c, self.dt, self._tangent(k), f1,
                                            self._restoring(u, r), v, a, self._ops)
             u1 = _displacement(u, v, a, a_pred, self.dt)
-            if not (math.isfinite(u1) if self._one else np.all(np.isfinite(u1))):
+            if not (math.isfinite(u1) if self._one else all_finite(u1)):
                 raise FloatingPointError(f'displacement command is {_text(u1)} m at t = {t1!r} s')
             self._proposal = (t1, f1, u1)
         return self.proposal
