@@ -368,3 +368,70 @@ def test_airspring_run_restarts_a_crashed_rig_and_finishes(tmp_path, reference):
     assert summary['restarts'] == {'rig': 1} and summary['final_state'] == 'DONE'
     assert summary['steps'] == 200
     assert_same_trajectory(bag_series(tmp_path / 'bag'), reference)
+
+
+def test_a_rig_deactivated_during_the_test_comes_back_held_after_a_crash(tmp_path, reference):
+    """A rig-side node that left the active state during the test (deactivated: anyone may)
+    and then crashed is started again held (run.HELD, parameter autostart_held): configured
+    and inactive until the operator's `airspring operator activate`, as it was before the
+    crash; it used to come back active by its own autostart. Once activated the test finishes
+    with the uninterrupted run's trajectory."""
+    import threading
+
+    import rclpy
+    from lifecycle_msgs.msg import State, Transition
+    from rclpy.node import Node
+    from rostest import lifecycle
+
+    run = subprocess.Popen([AIRSPRING, 'run', '--case', CASE, '--set', 'delay=0.01',
+                            '--set', 'step_timeout=1', '--bag', 'bag', '--json'], cwd=tmp_path,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = run.stderr.readline()
+    run_dir, domain = re.match(r'airspring: run directory (\S+), ROS domain (\d+),',
+                               first).groups()
+    wait_for_progress(run, 30)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(run.stderr), daemon=True)
+    reader.start()
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(domain))
+    node = Node('held_probe', context=context)
+    ex = rclpy.executors.SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    try:
+        transition, state = lifecycle(node, ex, 'rig')
+        assert state() == State.PRIMARY_STATE_ACTIVE
+        assert transition(Transition.TRANSITION_DEACTIVATE)  # (anyone may: a stop)
+        spin_until(ex, lambda: False, 1.0)  # (the run's monitor takes the transition event)
+        rig = [p for p in children(run.pid) if '/lib/airspring_rig_sim/rig ' in cmdline(p)]
+        assert len(rig) == 1
+        os.kill(rig[0], signal.SIGKILL)
+        assert spin_until(ex, lambda: [p for p in children(run.pid) if p != rig[0] and
+                                       '/lib/airspring_rig_sim/rig ' in cmdline(p)], 30.0)
+        _, state = lifecycle(node, ex, 'rig')  # the new process's services
+        assert spin_until(ex, lambda: any('held (autostart_held)' in line for line in
+                                          (tmp_path / run_dir / 'logs' / 'rig.log')
+                                          .read_text().splitlines()), 30.0)
+        spin_until(ex, lambda: False, 2.0)
+        assert state() == State.PRIMARY_STATE_INACTIVE  # held: not activated by itself
+        assert run.poll() is None
+        out = subprocess.run([AIRSPRING, 'operator', 'activate', '--node', 'rig', '--auth-file',
+                              str(tmp_path / run_dir / 'test.secret')], capture_output=True,
+                             text=True, timeout=60, cwd=tmp_path,
+                             env={**os.environ, 'ROS_DOMAIN_ID': domain})
+        assert (out.returncode, out.stdout, out.stderr) == (0, 'rig/activate: active\n', '')
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    stdout = run.stdout.read()  # (stderr is the reader thread's alone)
+    run.wait(timeout=180)
+    reader.join(timeout=10)
+    stderr = ''.join(lines)
+    assert run.returncode == 0, stderr
+    assert 'rig exited with code -9; restarting it (1/3)' in stderr
+    assert 'rig had been deactivated during the test: it comes back held; release it with ' \
+        'airspring operator activate --node rig --auth-file ' in stderr
+    summary = json.loads(stdout)
+    assert summary['restarts'] == {'rig': 1} and summary['final_state'] == 'DONE'
+    assert_same_trajectory(bag_series(tmp_path / 'bag'), reference)

@@ -267,6 +267,9 @@ LIFECYCLE_PARAMETERS = (
     Param('autostart_lifecycle', True, '', 'the rig-side nodes (sim and hardware) configure and '
           'activate themselves at start (no lifecycle manager needed; with the test\'s secret a '
           'node that does not is activated by `airspring operator activate` only)'),
+    Param('autostart_held', False, '', 'with autostart_lifecycle, configure only: the node stays '
+          'inactive (held) until `airspring operator activate` releases it (`airspring run` '
+          'restarts a node so that had been deactivated during the test)'),
 )
 
 # The hardware bridge (airspring_hw_bridge rig and pressure_controller): where the devices are and

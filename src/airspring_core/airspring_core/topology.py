@@ -383,6 +383,10 @@ LOCAL_TOPICS = (SPECIMEN_STROKE, SPECIMEN_FORCE, PRESSURE)
 # ... and those a process holding the integrator too delivers in-process between all its nodes.
 COMPOSED_LOCAL_TOPICS = LOCAL_TOPICS + (DISPLACEMENT_COMMAND, PRESSURE_SETPOINT, REACTION)
 
+# What a rig-side node started held (parameter autostart_held) logs once configured.
+HELD_MESSAGE = ('{node}: held (autostart_held): configured and inactive until an operator '
+                'activates it (airspring operator activate --node {node})')
+
 # Process exit codes of every node.
 EXIT_OK = 0
 EXIT_ABORTED = 1

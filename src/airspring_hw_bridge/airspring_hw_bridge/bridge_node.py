@@ -367,7 +367,10 @@ class BridgeNode(LifecycleNode):
                 self._give_up('configure')
                 return
             state = self._state()
-        if state == 'inactive':
+        if state == 'inactive' and self.cfg['autostart_held']:
+            self.get_logger().warn(topology.HELD_MESSAGE.format(
+                node=self.get_fully_qualified_name().lstrip('/')))
+        elif state == 'inactive':
             if self._activation.own(self.trigger_activate) != TransitionCallbackReturn.SUCCESS:
                 self._give_up('activate')
                 return

@@ -154,6 +154,12 @@ def replay_table(rec, path: pathlib.Path) -> pathlib.Path:
 # the test has committed step 1 (the highest step any status named: a stranger's status can
 # only make that sooner, which checks more).
 RESTARTED = 'restarted:=true'
+# What a rig-side node started again after a crash is told when it had left the active state
+# during the test (deactivated: a trip, a stop, anyone's ChangeState): it configures and stays
+# inactive until the operator activates it (parameters.LIFECYCLE_PARAMETERS), as it was.
+HELD = 'autostart_held:=true'
+# The packages whose nodes are lifecycle nodes that move something (their restarts may be held).
+RIG_SIDE_PACKAGES = ('airspring_rig_sim', 'airspring_hw_bridge')
 # How often `run` restarts a crashed rig-side node before it gives up.
 MAX_RESTARTS = 3
 
@@ -410,11 +416,28 @@ class _Monitor:
         self._request_pub = None
         self.abort_sent_at = None
         self.committed = -1  # the highest step a status has named (RESTARTED)
+        self.held = set()  # rig-side nodes that left the active state (watch_lifecycle, HELD)
         self._abort_reason = None  # the cause of abort_with, re-sent until followed
         self._abort_published_at = 0.0
         self._trigger = Trigger
         self._status_type = TestStatus
         self._deserialize = deserialize_message
+
+    def watch_lifecycle(self, labels) -> None:
+        """Mark held (`self.held`) each of the rig-side nodes `labels` ('rig', 'fl/rig') that
+        leaves the active state during the test, from its lifecycle transition events. A
+        stranger's event can only mark a node held: its restart then waits for the operator."""
+        from lifecycle_msgs.msg import State, TransitionEvent
+
+        def watch(label):
+            def on_event(msg) -> None:
+                if msg.start_state.id == State.PRIMARY_STATE_ACTIVE and \
+                        msg.goal_state.id != State.PRIMARY_STATE_ACTIVE:
+                    self.held.add(label)
+            return on_event
+        for label in labels:  # (rcl_lifecycle's writer: reliable, volatile, depth 10)
+            self.node.create_subscription(TransitionEvent, f'{label}/transition_event',
+                                          watch(label), 10)
 
     def _on_status(self, data: bytes) -> None:
         if status_stamp_ns(data) == 0:
@@ -956,6 +979,8 @@ def _run_graph(params, backend, replayed, out, bag_path, lock, quiet, extra_env,
                       flush=True)
             progress = _printer(n_steps) if not quiet else (lambda msg: None)
             monitor = _Monitor(progress)
+            monitor.watch_lifecycle([p.label for p in procs
+                                     if getattr(p, 'package', '') in RIG_SIDE_PACKAGES])
             # The live view and this process's monitor are waited for too: their endpoints match
             # before the test starts, so even a short test's progress is shown.
             waited = names + ['live'] * (live is not None) + [topology.MONITOR]
@@ -1018,6 +1043,12 @@ def _run_graph(params, backend, replayed, out, bag_path, lock, quiet, extra_env,
                         # until step 1, where a step 0 is a move to where the actuator is or to
                         # the test's start, the bridge takes it as a new test's)
                         again = (*again, '-p', RESTARTED)
+                    if monitor is not None and label in monitor.held:
+                        again = (*again, '-p', HELD)
+                        print(f'airspring: {label} had been deactivated during the test: it '
+                              f'comes back held; release it with airspring operator activate '
+                              f'--node {label} --auth-file {out / "test.secret"}',
+                              file=sys.stderr)
                     procs[i] = start(p.package, p.name, *again, label=label)
                     procs.pop()  # start() appended it; it replaces the dead one in place
             # A node that refused its input since the last look (at most PROCESS_CHECK_PERIOD

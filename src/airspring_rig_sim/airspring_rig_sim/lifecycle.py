@@ -22,7 +22,8 @@ bridge's nodes do, so both backends are brought up alike:
 
 Parameters are declared and checked at construction (a bad one ends the process with exit code
 2, as before). With `autostart_lifecycle` (default true) the node configures and activates itself
-before it is spun, so `airspring run` and `--compose` need no lifecycle manager; with false it
+before it is spun, so `airspring run` and `--compose` need no lifecycle manager (with
+`autostart_held` it configures only, and stays inactive until an operator activates it); with false it
 waits, unconfigured, for lifecycle_msgs ChangeState requests (with the test's secret its
 activate then comes from `airspring operator activate` only).
 """
@@ -137,6 +138,10 @@ class SimLifecycleNode(LifecycleNode):
             return
         if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
             raise ValueError(self._refused or f'{self.get_name()}: configure failed')
+        if self.cfg['autostart_held']:
+            self.get_logger().warn(topology.HELD_MESSAGE.format(
+                node=self.get_fully_qualified_name().lstrip('/')))
+            return
         if self._activation.own(self.trigger_activate) != TransitionCallbackReturn.SUCCESS:
             raise ValueError(self.failure or f'{self.get_name()}: activate failed')
 
