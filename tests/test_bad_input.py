@@ -628,12 +628,16 @@ def test_a_reader_that_goes_away_ends_the_command_quietly_with_141(tmp_path):
     ends as a shell reports a command that SIGPIPE ended (128 + 13), with nothing on stderr."""
     from airspring_integrator.processes import executable
     bag = good_bag(tmp_path / 'bag')
-    proc = subprocess.Popen([str(executable('airspring_integrator', 'airspring')), 'report',
-                             str(bag)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, cwd=tmp_path)
-    proc.stdout.close()  # the reader is gone before the first line
-    err = proc.stderr.read()
-    assert (proc.wait(timeout=120), err) == (141, '')
+    plain = {k: v for k, v in os.environ.items() if k != 'PYTHONUNBUFFERED'}
+    for args, env in ((('report', str(bag)), plain), (('report', str(bag), '--json'), plain),
+                      (('report', str(bag)), {**plain, 'PYTHONUNBUFFERED': '1'})):
+        # (buffered, the output goes out at the command's end; unbuffered, with each line)
+        proc = subprocess.Popen([str(executable('airspring_integrator', 'airspring')), *args],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                cwd=tmp_path, env=env)
+        proc.stdout.close()  # the reader is gone before the first line
+        err = proc.stderr.read()
+        assert (proc.wait(timeout=120), err) == (141, ''), args
 
 
 def test_compare_of_records_without_a_peak_or_a_period_prints_dashes_not_nan(tmp_path):

@@ -381,6 +381,25 @@ def test_the_abort_reason_is_read_from_the_integrators_log_when_no_status_reache
     assert topology.logged_final_reason('[INFO] [1.0] [integrator]: test started') == ''
 
 
+def test_the_runs_abort_reason_is_the_monitors_then_the_bags_then_the_integrators_log(
+        aborted_bag, tmp_path):
+    # run._abort_reason, each source in turn, on the aborted test's own bag and log
+    from airspring_integrator.run import _abort_reason
+    bag, out = aborted_bag
+    summary = json.loads(out.stdout)
+    log = bag.parent / summary['run_dir'] / 'logs' / 'integrator.log'
+    aborted = {'final_state': 'ABORTED'}
+    assert _abort_reason('seen', aborted, bag, log, 1) == 'seen'
+    assert _abort_reason('', aborted, bag, None, 1) == summary['reason']  # the bag's
+    # no status in a bag (none written): the log's, for an integrator that exited with code 1
+    none = tmp_path / 'no-bag'
+    assert _abort_reason('', {'final_state': 'UNKNOWN'}, none, log, 1) == summary['reason']
+    assert _abort_reason('', aborted, none, log, 1) == summary['reason']
+    assert _abort_reason('', aborted, none, log, 70) == ''  # (a crash: its error is the reason)
+    assert _abort_reason('', aborted, none, None, 1) == ''
+    assert re.fullmatch(r'max_stroke exceeded at step \d+.*', summary['reason'])
+
+
 @pytest.mark.parametrize('node', ['integrator', 'rig'])
 def test_a_node_that_crashes_on_a_bug_is_named_with_its_error(tmp_path, node):
     """An uncaught exception in a node (a bug) ends its process with exit code 70, its

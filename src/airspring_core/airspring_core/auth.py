@@ -22,6 +22,7 @@ import os
 import secrets
 import stat
 import struct
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -168,11 +169,12 @@ class _Layout:
             self._constants.append(text)
             self._fields.append((name, _KINDS[kind][1]))
         self._struct = struct.Struct(''.join(fmt))
-
         self.pack = self._specialized() or self._pack
 
     def _specialized(self):
         """`pack` for one to three fields as one closure (attrgetter, no loop): the same bytes."""
+        if not 1 <= len(self._fields) <= 3:
+            return None
         pack, c, f = self._struct.pack, self._constants, [conv for _, conv in self._fields]
         get = operator.attrgetter(*(name for name, _ in self._fields))
         if len(f) == 1:
@@ -212,6 +214,7 @@ def tag_bytes(tag) -> bytes:
 # Tags remembered per test's credentials (a few steps of a vehicle's messages).
 RECENT_TAGS = 256
 _RECENT = {}  # Credentials -> {canonical bytes: tag}
+_RECENT_LOCK = threading.Lock()
 
 
 class Signer:
@@ -249,10 +252,13 @@ class Signer:
         return mac.digest()
 
     def _remember(self, data: bytes, tag: bytes) -> None:
-        recent = self._recent
-        recent[data] = tag
-        if len(recent) > RECENT_TAGS:
-            del recent[next(iter(recent))]
+        # (under a lock: a hardware bridge's nodes sign in their worker threads, beside the
+        # executor's; a lookup in check() is one dict read)
+        with _RECENT_LOCK:
+            recent = self._recent
+            recent[data] = tag
+            if len(recent) > RECENT_TAGS:
+                del recent[next(iter(recent))]
 
     def sign(self, type_name: str, topic: str, msg):
         """Set `msg.test_id` and `msg.tag` for publication on `topic` (fully qualified);

@@ -105,9 +105,42 @@ def test_a_check_takes_the_tag_remembered_from_signing_and_computes_a_forgotten_
     for m in (msgs[0], msgs[-1]):  # forgotten and remembered: a changed tag is refused
         forged = SimpleNamespace(**{**vars(m), 'tag': [1] * 32})
         assert b.check(CMD, TOPIC, forged) == 'bad tag'
-    # another test's signers remember their own
-    other = auth.Credentials('fedcba9876543210', creds.secret)
-    assert auth.Signer(other).check(CMD, TOPIC, msgs[-1]).startswith('test id')
+    # Signers of the same id and another secret remember their own: a tag remembered under
+    # one secret is never taken for another's (the forger's tag, checked by b, is refused).
+    forger = auth.Signer(auth.Credentials(creds.test_id, bytes(32)))
+    assert forger.check(CMD, TOPIC, msgs[-1]) == 'bad tag'
+    assert b.check(CMD, TOPIC, forger.sign(CMD, TOPIC, command(step=3))) == 'bad tag'
+    # and a check of a message tagged here computes no HMAC: it takes the remembered tag
+    computed = []
+    b._tag = lambda data: computed.append(data) or auth.Signer._tag(b, data)
+    assert b.check(CMD, TOPIC, msgs[-1]) == '' and computed == []
+    assert b.check(CMD, TOPIC, msgs[0]) == '' and len(computed) == 1  # (forgotten: computed)
+
+
+def test_signers_in_several_threads_keep_the_remembered_tags_bounded(creds):
+    # (a hardware bridge's nodes sign in their worker threads, beside the executor's)
+    import sys
+    import threading
+    errors = []
+
+    def work(k):
+        signer = auth.Signer(creds)
+        try:
+            for n in range(30_000):
+                signer.sign(CMD, f'/r{k}', command(step=n))
+        except Exception as exc:  # (what a thread raised, for the assertion below)
+            errors.append(repr(exc))
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        threads = [threading.Thread(target=work, args=(k,)) for k in range(3)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    finally:
+        sys.setswitchinterval(interval)
+    assert errors == [] and len(auth._RECENT[creds]) == auth.RECENT_TAGS
 
 
 def test_secret_file_round_trip_mode_0600(tmp_path, creds):

@@ -43,6 +43,8 @@ class Encoder:
             if match is None:
                 raise ValueError(f'field {name} of type {kind} is not flat')
             self._fields.append((name, int(match.group(1))))
+        if not self._fields:  # (an empty message's CDR is rclpy's: one padding byte)
+            raise ValueError('a message type without fields is not flat')
         self._layouts: Dict[tuple, struct.Struct] = {}
         self.encode = self._generate()
 

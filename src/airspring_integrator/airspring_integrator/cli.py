@@ -740,17 +740,30 @@ def check_outputs(args) -> None:
                 raise UsageError(f'--{a} and --{b} name the same file, {getattr(args, a)}')
 
 
+def _stdout_gone() -> bool:
+    """Whether the reader of standard output has gone (a pipe whose read end is closed)."""
+    import select
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLERR)
+        return any(event & select.POLLERR for _, event in poller.poll(0))
+    except (OSError, ValueError):
+        return False
+
+
 def main(argv=None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
         check_outputs(args)
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()  # (buffered output to a pipe: a reader gone shows here, not at exit)
+        return code
     except BaseException as exc:
         if interrupted(exc):  # (e.g. a Ctrl-C while `run` imported rclpy: its nodes are stopped)
             print('airspring: interrupted', file=sys.stderr)
             return EXIT_INTERRUPTED
-        if isinstance(exc, BrokenPipeError):  # (`airspring report BAG | head`): quietly
+        if isinstance(exc, BrokenPipeError) and _stdout_gone():  # (`airspring report BAG | head`)
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, sys.stdout.fileno())  # (nor again as the interpreter exits)
             return EXIT_BROKEN_PIPE

@@ -693,6 +693,24 @@ def _raise_if_interrupted() -> None:
         raise KeyboardInterrupt
 
 
+def _abort_reason(seen: str, summary: dict, bag_path, integrator_log, code) -> str:
+    """Why the test aborted, as the integrator said it ('' if it did not say): in the last
+    status the monitor received (`seen`); else, the monitor having missed it (a short test can
+    end before discovery matched the monitor; the integrator waits only for the recorder), in
+    the bag's statuses; else, neither having got it (an abort before discovery matched them,
+    as for a node that fails as it starts) and the integrator having exited with code 1, in its
+    log `integrator_log`."""
+    if seen:
+        return seen
+    if summary.get('final_state') == 'ABORTED':
+        recorded = _recorded_abort_reason(bag_path)
+        if recorded:
+            return recorded
+    if integrator_log is not None and code == topology.EXIT_ABORTED:
+        return topology.logged_final_reason(_read_log(integrator_log))
+    return ''
+
+
 def _recorded_abort_reason(bag_path) -> str:
     """The reason of the integrator's last ABORTED status in the bag ('' if none or unreadable).
     The integrator's statuses carry a stamp; an abort request (a monitor's) has none."""
@@ -1119,15 +1137,8 @@ def _run_graph(params, backend, replayed, out, bag_path, lock, quiet, extra_env,
                                            plot=str(out / 'report.png') if plot else None)
         except (ValueError, OSError) as exc:
             summary = _partial_summary(bag_path, exc)
-        if not reason and summary.get('final_state') == 'ABORTED':
-            # The monitor missed the integrator's last status (a short test can end before
-            # discovery matched the monitor; the integrator waits only for the recorder): the
-            # reason is the one the recorder recorded.
-            reason = _recorded_abort_reason(bag_path)
-    if not reason and integrator is not None and code == topology.EXIT_ABORTED:
-        # Neither the monitor nor the recorder got the final status (an abort before discovery
-        # matched them, as for a node that fails as it starts): the integrator's log says it.
-        reason = topology.logged_final_reason(_read_log(out / 'logs' / f'{integrator.name}.log'))
+    reason = _abort_reason(reason, summary, bag_path, None if integrator is None else
+                           out / 'logs' / f'{integrator.name}.log', code)
     finished = summary.get('final_state') == 'DONE' and code == 0
     record_complete = bool(summary.get('complete')) and not recorder_lost
     summary['test_finished'] = finished

@@ -101,7 +101,10 @@ def test_the_bytes_are_rclpys_but_for_the_padding():
 
 def test_a_type_that_is_not_flat_falls_back_to_rclpys_serialization():
     from std_msgs.msg import Byte, Float64MultiArray  # a layout and a sequence; an octet (bytes)
+    from std_msgs.msg import Empty
     assert cdr.encoder(Float64MultiArray) is None and cdr.encoder(Byte) is None
+    assert cdr.encoder(Empty) is None and cdr.serializer(Empty)(Empty()) == \
+        serialize_message(Empty())
     assert cdr.serializer(Float64MultiArray) is serialize_message
     msg = Float64MultiArray(data=[1.0, 2.0])
     assert deserialize_message(cdr.serializer(Float64MultiArray)(msg),

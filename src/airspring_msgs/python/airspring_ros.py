@@ -205,7 +205,8 @@ def now_ns(clock) -> int:
     """The reading [ns] of `clock` (a node's ROS clock): `time.time_ns()` unless simulated time
     is on, the same clock (CLOCK_REALTIME) as rcl's system time without building an rclpy Time
     (a stamp per message, several messages a step); with simulated time, the clock's own."""
-    # (the clock's flag read without rclpy's property and its handle context: 0.3 against 1 µs)
+    # (the clock's flag read without rclpy's property and its handle context: 0.3 against 1 µs.
+    # Clock.handle is rclpy's own (7.1 in Jazzy); tests/test_stamps.py pins simulated time.)
     if clock.handle.get_ros_time_override_is_enabled():
         return clock.now().nanoseconds
     return time.time_ns()
