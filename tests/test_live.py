@@ -264,5 +264,5 @@ def test_a_replays_live_view_that_cannot_listen_says_why_and_replays_nothing(tmp
                              cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2, out.stderr
     assert out.stderr.count('\n') == 1 and out.stderr.startswith(
-        f'error: the live view did not start on ws://127.0.0.1:{port}: '), out.stderr
+        f'airspring: error: the live view did not start on ws://127.0.0.1:{port}: '), out.stderr
     assert 'Address already in use' in out.stderr

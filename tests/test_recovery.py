@@ -383,8 +383,11 @@ def test_a_rig_deactivated_during_the_test_comes_back_held_after_a_crash(tmp_pat
     from rclpy.node import Node
     from rostest import lifecycle
 
+    # (abort_timeout: the watchdog holds the test from the deactivation until the operator's
+    # activate, which on a loaded machine can take longer than its default 30 s)
     run = subprocess.Popen([AIRSPRING, 'run', '--case', CASE, '--set', 'delay=0.01',
-                            '--set', 'step_timeout=1', '--bag', 'bag', '--json'], cwd=tmp_path,
+                            '--set', 'step_timeout=1', '--set', 'abort_timeout=300', '--bag',
+                            'bag', '--json'], cwd=tmp_path,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     first = run.stderr.readline()
     run_dir, domain = re.match(r'airspring: run directory (\S+), ROS domain (\d+),',

@@ -12,6 +12,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>airspring_msgs</exec_depend>
   <exec_depend>airspring_core</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
