@@ -9,11 +9,13 @@ own processes with the test's secret; the probe drives their real lifecycle_msgs
 
 import subprocess
 
+import pytest
 from airspring_msgs.msg import LimitEvent
 from lifecycle_msgs.msg import State, Transition
 
 from airspring_core import topology
 from airspring_integrator import operator_requests as ops
+from airspring_integrator import run
 from airspring_integrator.processes import executable
 from airspring_ros import qos
 from rostest import call, lifecycle, ros_node, spin_until
@@ -180,3 +182,41 @@ def test_a_flood_of_refusals_does_not_hide_the_bridges_device_failure_from_a_lat
     assert len(refused) == 10  # the other writer's whole history: refusals only
     assert all(e.reason == 'rig: activate refused: no test id (unauthenticated)'
                for e in refused)
+
+
+@pytest.mark.parametrize('backend', ['sim', 'hw'])
+def test_a_node_started_held_configures_and_waits_for_the_operator(tmp_path, secret, backend):
+    """`autostart_held` (what `airspring run` gives a node that had been deactivated before it
+    crashed, run.HELD): the node configures, says it is held, and stays inactive (on the
+    bridge the machine's hold coil set) until `airspring operator activate` releases it."""
+    signer, path = secret
+    held = ('-p', run.HELD)
+
+    def check(log, hold=lambda: None):
+        # hold(): the hold coil as last written, None if never (a machine never released)
+        with ros_node('held_probe') as (node, ex):
+            transition, state = lifecycle(node, ex, 'rig')
+            assert spin_until(ex, lambda: 'rig: held (autostart_held): configured and '
+                              'inactive until an operator activates it (airspring operator '
+                              'activate --node rig)' in log.read_text(), 30.0), log.read_text()
+            spin_until(ex, lambda: False, 1.0)
+            assert state() == State.PRIMARY_STATE_INACTIVE and hold() in (None, True)
+            assert not transition(Transition.TRANSITION_ACTIVATE)  # (a stranger's: refused)
+            out = operator('activate', '--node', 'rig', '--auth-file', str(path), cwd=tmp_path)
+            assert (out.returncode, out.stdout, out.stderr) == (0, 'rig/activate: active\n', '')
+            assert state() == State.PRIMARY_STATE_ACTIVE and hold() in (None, False)
+    if backend == 'sim':
+        procs = start_nodes(tmp_path, path, (('airspring_rig_sim', 'rig'),), extra=held)
+        try:
+            check(tmp_path / 'airspring_rig_sim-rig.log')
+        finally:
+            stop_nodes(procs)
+        return
+    with DeviceSim(tmp_path) as dev:
+        procs = start_bridges(tmp_path, path, dev, extra=held)
+        try:
+            check(tmp_path / 'airspring_hw_bridge-rig.log',
+                  hold=lambda: ([None] + [e['value'] for e in dev.events('hold')])[-1])
+            assert [e['value'] for e in dev.events('hold')][-1] is False  # released once
+        finally:
+            stop_nodes(procs)
