@@ -220,3 +220,31 @@ def test_a_node_started_held_configures_and_waits_for_the_operator(tmp_path, sec
             assert [e['value'] for e in dev.events('hold')][-1] is False  # released once
         finally:
             stop_nodes(procs)
+
+
+@pytest.mark.parametrize('backend', ['sim', 'hw'])
+def test_a_transition_the_state_does_not_have_is_refused_and_the_node_lives_on(tmp_path, secret,
+                                                                              backend):
+    """Anyone's ChangeState for a transition the node's current state does not have (a
+    configure while active, a deactivate while inactive) is answered false, and the node goes
+    on (airspring_ros.RefusesUnknownTransitions). rclpy 7.1's own handler raised there, and
+    the node's process ended with exit code 70: one request from a stranger ended a rig."""
+    signer, path = secret
+    with DeviceSim(tmp_path) as dev:
+        procs = (start_nodes(tmp_path, path, (('airspring_rig_sim', 'rig'),)) if backend == 'sim'
+                 else start_bridges(tmp_path, path, dev))
+        try:
+            with ros_node('stranger') as (node, ex):
+                transition, state = lifecycle(node, ex, 'rig')
+                assert spin_until(ex, lambda: state() == State.PRIMARY_STATE_ACTIVE, 30.0)
+                assert not transition(Transition.TRANSITION_CONFIGURE)
+                assert not transition(Transition.TRANSITION_CLEANUP)
+                assert state() == State.PRIMARY_STATE_ACTIVE
+                assert transition(Transition.TRANSITION_DEACTIVATE)  # (anyone may: a stop)
+                assert not transition(Transition.TRANSITION_DEACTIVATE)
+                assert state() == State.PRIMARY_STATE_INACTIVE
+            assert procs[0][0].poll() is None
+        finally:
+            stop_nodes(procs)
+    log = (tmp_path / f'airspring_{"rig_sim" if backend == "sim" else "hw_bridge"}-rig.log')
+    assert log.read_text().count('ChangeState refused: no transition') == 3

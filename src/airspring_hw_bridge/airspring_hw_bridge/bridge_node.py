@@ -41,13 +41,13 @@ from airspring_hw_bridge.drivers import DeviceError, make_driver
 from airspring_core import interlock, topology
 from airspring_core.parameters import HW_PARAMETERS, SAFETY_PARAMETERS
 from airspring_core.step_gate import IGNORED, REPEAT, StepGate
-from airspring_ros import (MatchReport, OperatorActivation, declare, header_stamp,
-                           publish_refusal, qos)
+from airspring_ros import (MatchReport, OperatorActivation, RefusesUnknownTransitions,
+                           declare, header_stamp, publish_refusal, qos)
 
 DEVICE_TOPIC = '~/device'  # latched JSON: lifecycle state, device, last failure
 
 
-class BridgeNode(LifecycleNode):
+class BridgeNode(RefusesUnknownTransitions, LifecycleNode):
     """Base of the hardware rig and pressure-controller nodes (one device role each)."""
 
     role = ''        # drivers.ROLES

@@ -234,6 +234,27 @@ def log_refusal(node, refusal) -> None:
     node.get_logger().warn(f'{refusal.reason} ({refusal.rejected_messages} refused so far)')
 
 
+class RefusesUnknownTransitions:
+    """A lifecycle node's mixin (before LifecycleNode in its bases): a ChangeState request for a
+    transition that the node's current state does not have (a configure while active, a
+    deactivate while inactive) is answered success false and logged, as rclcpp answers it.
+    rclpy 7.1's handler raises there, and the exception ended the node's process: anyone on
+    the domain could end a rig-side node with one request (ros2/rclpy#1209, fixed upstream
+    after this release)."""
+
+    def _LifecycleNodeMixin__on_change_state(self, req, resp):
+        # (rclpy.lifecycle.node.LifecycleNodeMixin's private handler, which its __init__ gives
+        # the change_state service by name)
+        from rclpy.lifecycle.node import LifecycleNodeMixin
+        if not req.transition.label and req.transition.id not in {
+                t[0] for t in self._state_machine.available_transitions}:
+            self.get_logger().warn(f'ChangeState refused: no transition {req.transition.id} '
+                                   f'from state {self._state_machine.current_state[1]}')
+            resp.success = False
+            return resp
+        return LifecycleNodeMixin._LifecycleNodeMixin__on_change_state(self, req, resp)
+
+
 class OperatorActivation:
     """The lifecycle 'activate' of a rig-side node, with the test's secret taken only from the
     node itself (its autostart: `own`) or from an operator's tagged request to its `~/activate`

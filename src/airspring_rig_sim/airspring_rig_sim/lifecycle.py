@@ -23,8 +23,8 @@ bridge's nodes do, so both backends are brought up alike:
 Parameters are declared and checked at construction (a bad one ends the process with exit code
 2, as before). With `autostart_lifecycle` (default true) the node configures and activates itself
 before it is spun, so `airspring run` and `--compose` need no lifecycle manager (with
-`autostart_held` it configures only, and stays inactive until an operator activates it); with false it
-waits, unconfigured, for lifecycle_msgs ChangeState requests (with the test's secret its
+`autostart_held` it configures only, and stays inactive until an operator activates it); with
+false it waits, unconfigured, for lifecycle_msgs ChangeState requests (with the test's secret its
 activate then comes from `airspring operator activate` only).
 """
 
@@ -36,11 +36,11 @@ from airspring_core import interlock, topology
 from airspring_core.parameters import LIFECYCLE_PARAMETERS
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
-from airspring_ros import (MatchReport, OperatorActivation, declare, log_refusal,
-                           publish_refusal, qos)
+from airspring_ros import (MatchReport, OperatorActivation, RefusesUnknownTransitions,
+                           declare, log_refusal, publish_refusal, qos)
 
 
-class SimLifecycleNode(LifecycleNode):
+class SimLifecycleNode(RefusesUnknownTransitions, LifecycleNode):
     """Base of the simulated rig-side nodes; subclasses implement `configure` and `inputs`."""
 
     def __init__(self, name: str, table, **node_args):
