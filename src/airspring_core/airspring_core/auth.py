@@ -186,14 +186,12 @@ class _Layout:
                 a, b = get(msg)
                 return pack(c0, f0(a), c1, f1(b))
             return pack2
-        if len(f) == 3:
-            c0, c1, c2, f0, f1, f2 = c[0], c[1], c[2], f[0], f[1], f[2]
+        c0, c1, c2, f0, f1, f2 = c[0], c[1], c[2], f[0], f[1], f[2]
 
-            def pack3(msg):
-                a, b, d = get(msg)
-                return pack(c0, f0(a), c1, f1(b), c2, f2(d))
-            return pack3
-        return None
+        def pack3(msg):
+            a, b, d = get(msg)
+            return pack(c0, f0(a), c1, f1(b), c2, f2(d))
+        return pack3
 
     def _pack(self, msg) -> bytes:
         values = []

@@ -269,7 +269,7 @@ LIFECYCLE_PARAMETERS = (
           'node that does not is activated by `airspring operator activate` only)'),
     Param('autostart_held', False, '', 'with autostart_lifecycle, configure only: the node stays '
           'inactive (held) until `airspring operator activate` releases it (`airspring run` '
-          'restarts a node so that had been deactivated during the test)'),
+          'sets it when it restarts a node that had been deactivated during the test)'),
 )
 
 # The hardware bridge (airspring_hw_bridge rig and pressure_controller): where the devices are and
