@@ -251,18 +251,23 @@ def test_live_view_that_cannot_listen_stops_the_run_before_the_test(tmp_path):
 
 def test_a_replays_live_view_that_cannot_listen_says_why_and_replays_nothing(tmp_path):
     """`airspring replay --live PORT` on a port another program holds: exit 2 (nothing was
-    published), one line with the live view's own reason; it said only "exit code 1"."""
+    published), one line with the live view's own reason; it said only "exit code 1". The
+    view's temporary directory (its ready file and log) is removed: one was left per replay."""
     from test_bad_input import good_bag
 
     bag = good_bag(tmp_path / 'bag')
+    scratch = tmp_path / 'tmp'
+    scratch.mkdir()
     with socket.socket() as other:
         other.bind(('127.0.0.1', 0))
         other.listen()
         port = other.getsockname()[1]
         out = subprocess.run([str(executable('airspring_integrator', 'airspring')), 'replay',
                               str(bag), '--live', str(port)],
-                             cwd=tmp_path, capture_output=True, text=True, timeout=120)
+                             cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                             env={**os.environ, 'TMPDIR': str(scratch)})
     assert out.returncode == 2, out.stderr
+    assert os.listdir(scratch) == []
     assert out.stderr.count('\n') == 1 and out.stderr.startswith(
         f'airspring: error: the live view did not start on ws://127.0.0.1:{port}: '), out.stderr
     assert 'Address already in use' in out.stderr

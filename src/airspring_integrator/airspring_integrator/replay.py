@@ -116,26 +116,26 @@ def with_live_view(live: tuple, play, prog: str = 'replay') -> int:
     import tempfile
 
     host, port = live
-    where = tempfile.mkdtemp(prefix='airspring-live-')
-    ready = os.path.join(where, 'ready')
-    log = open(os.path.join(where, 'live.log'), 'w+')
-    view = NodeProcess('airspring_integrator', 'live', ros_args=[
-        '-p', f'live_host:={host}', '-p', f'live_port:={port}',
-        '-p', f'live_ready_file:={ready}'], env=dict(os.environ), log=log)
-    try:
-        if not livemod.wait_ready(ready, lambda: view.poll() is not None):
-            log.seek(0)
-            why = [ln.split('error: ', 1)[1] for ln in log.read().splitlines()
-                   if 'error: ' in ln]
-            print(f'{prog}: error: the live view did not start on {livemod.url(host, port)}: '
-                  f'{why[-1] if why else f"exit code {view.poll()}"}', file=sys.stderr)
-            return 2  # nothing was replayed
-        print(f'replay: live view {livemod.url(host, port)} (Foxglove WebSocket)',
-              file=sys.stderr, flush=True)
-        return play()
-    finally:
-        view.stop()
-        log.close()
+    with tempfile.TemporaryDirectory(prefix='airspring-live-') as where:
+        ready = os.path.join(where, 'ready')
+        with open(os.path.join(where, 'live.log'), 'w+') as log:
+            view = NodeProcess('airspring_integrator', 'live', ros_args=[
+                '-p', f'live_host:={host}', '-p', f'live_port:={port}',
+                '-p', f'live_ready_file:={ready}'], env=dict(os.environ), log=log)
+            try:
+                if not livemod.wait_ready(ready, lambda: view.poll() is not None):
+                    log.seek(0)
+                    why = [ln.split('error: ', 1)[1] for ln in log.read().splitlines()
+                           if 'error: ' in ln]
+                    print(f'{prog}: error: the live view did not start on '
+                          f'{livemod.url(host, port)}: '
+                          f'{why[-1] if why else f"exit code {view.poll()}"}', file=sys.stderr)
+                    return 2  # nothing was replayed
+                print(f'replay: live view {livemod.url(host, port)} (Foxglove WebSocket)',
+                      file=sys.stderr, flush=True)
+                return play()
+            finally:
+                view.stop()
 
 
 def main(argv: Optional[Sequence[str]] = None, prog: str = 'replay') -> int:
