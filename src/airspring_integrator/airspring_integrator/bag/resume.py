@@ -27,4 +27,5 @@ def copy_committed(source, writer, last_step: int, qos_by_topic: Mapping) -> int
             continue
         writer.write(topic, type_name, qos_by_topic[max(matches, key=len)], ts, data)
         n += 1
+    writer.commit()  # the copied steps are durable before the test goes on
     return n

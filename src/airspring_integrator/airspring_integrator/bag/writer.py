@@ -24,12 +24,19 @@ KEY_SOFTWARE_VERSION = 'software_version'
 # Table of custom_data kept inside the sqlite3 database, so that reindex() recovers it.
 CUSTOM_TABLE = 'airspring_custom_data'
 
+# rosbag2's index of the messages by time. A bag being written has none (keeping it up to date
+# took about a third of the CPU of a step's commit); closing the bag, or `reindex` after a
+# crash, builds it.
+TIMESTAMP_INDEX = 'CREATE INDEX IF NOT EXISTS timestamp_idx ON messages (timestamp ASC)'
+
 
 class _KillSafeSqlite3Writer(Sqlite3Writer):
-    """rosbags' sqlite3 storage, committing every message to a WAL-mode database."""
+    """rosbags' sqlite3 storage in a WAL-mode database, committing when told to, with the
+    index by time built at close."""
 
     def __init__(self, path: pathlib.Path, compression) -> None:
         super().__init__(path, compression)
+        self.conn.execute('DROP INDEX timestamp_idx')  # built at close (TIMESTAMP_INDEX)
         self.conn.execute('PRAGMA journal_mode=WAL')
         # NORMAL in WAL mode: a process crash loses nothing committed; a power cut may lose the
         # last commits but never corrupts the database.
@@ -42,7 +49,17 @@ class _KillSafeSqlite3Writer(Sqlite3Writer):
         super().add_connection(connection, offered_qos_profiles)
         self.conn.commit()
 
-    def commit(self) -> None:
+    INSERT = 'INSERT INTO messages (topic_id, timestamp, data) VALUES(?, ?, ?)'
+
+    def commit(self, rows=()) -> None:
+        """Insert `rows` ((topic id, timestamp, data) each) and commit them with everything
+        before, in one transaction; on an error nothing of `rows` stays."""
+        if rows:
+            try:
+                self.cursor.executemany(self.INSERT, rows)
+            except BaseException:
+                self.conn.rollback()
+                raise
         self.conn.commit()
 
     def set_custom_data(self, key: str, value: str) -> None:
@@ -52,6 +69,7 @@ class _KillSafeSqlite3Writer(Sqlite3Writer):
     def close(self, version: int, metadata: str) -> None:
         self.cursor.execute('INSERT INTO metadata(metadata_version, metadata) VALUES(?, ?)',
                             (version, metadata))
+        self.conn.execute(TIMESTAMP_INDEX)
         self.conn.commit()
         self.conn.execute('PRAGMA optimize')
         # Back to a plain rollback-journal file: checkpoints the WAL and removes -wal/-shm, so
@@ -91,6 +109,10 @@ class BagWriter:
         except WriterError as exc:
             raise FileExistsError(str(exc)) from None
         self._connections: dict = {}
+        # sqlite3: the messages written since the last commit, (topic id, timestamp, data),
+        # inserted together by the next commit (one executemany; a killed writer loses them
+        # as it would lose inserted rows not committed); None for mcap
+        self._rows = [] if isinstance(self._writer.storage, _KillSafeSqlite3Writer) else None
         self.message_count = 0
         self.committed_count = 0
         for key, value in (custom_data or {}).items():
@@ -126,21 +148,45 @@ class BagWriter:
             except KeyError:
                 raise ValueError(f'unknown message type {type_name!r}') from None
             self._connections[key] = connection
-        self._writer.write(connection, int(timestamp_ns), bytes(data))
+        if self._rows is None:
+            self._writer.write(connection, int(timestamp_ns), bytes(data))
+        else:
+            self._rows.append((connection.id, int(timestamp_ns), bytes(data)))
         self.message_count += 1
 
     def commit(self) -> None:
         """Make every message written so far durable (sqlite3; a no-op for mcap, which is
-        complete only when closed). A killed writer leaves exactly the committed messages."""
+        complete only when closed). A killed writer leaves exactly the committed messages.
+        On a write error (sqlite3.Error, OSError) the messages since the last commit are
+        dropped, and the error is raised."""
         storage = self._writer.storage
         if isinstance(storage, _KillSafeSqlite3Writer):
-            storage.commit()
+            rows, self._rows = self._rows, []
+            storage.commit(rows)
+            self._counted(rows)
         self.committed_count = self.message_count
 
+    def _counted(self, rows) -> None:
+        """Count committed `rows` in the metadata (per topic, first and last timestamp), as
+        rosbags' own write does."""
+        if not rows:
+            return
+        writer = self._writer
+        counts = writer.counts
+        for topic_id, _, _ in rows:
+            counts[topic_id] += 1
+        stamps = [row[1] for row in rows]
+        writer.min_timestamp = min(writer.min_timestamp, *stamps)
+        writer.max_timestamp = max(writer.max_timestamp, *stamps)
+
     def close(self) -> None:
-        """Write the index and metadata.yaml; idempotent."""
+        """Commit what is written, write the index and metadata.yaml; idempotent."""
         if self._writer.storage is not None:
-            self._writer.close()
+            try:
+                if self._rows:
+                    self.commit()
+            finally:
+                self._writer.close()
 
     def __enter__(self) -> 'BagWriter':
         return self
