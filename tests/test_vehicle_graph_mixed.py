@@ -6,6 +6,8 @@ keeps its two bridge processes and each simulated corner's three nodes share one
 own (`sim_composed`, in the corner's namespace), with the same results."""
 
 import json
+import os
+import signal
 
 import pytest
 import yaml
@@ -58,3 +60,98 @@ def test_a_backend_map_naming_an_unknown_corner_is_refused_in_one_line(tmp_path)
     assert out.returncode == 2 and out.stderr.count('\n') == 1
     assert "'rx' is not a specimen" in out.stderr
     assert not (tmp_path / 'bag').exists()
+
+
+def test_a_corners_sim_process_deactivated_during_the_test_comes_back_held_after_a_crash(
+        tmp_path, monkeypatch):
+    """A corner's composed sim process (fr/rig_side: its rig, bellows and pressure controller
+    in one process, beside fl on the hardware bridge) whose rig was deactivated during the test
+    and which then crashed is started again held: all three nodes configured and inactive until
+    the operator activates each, as `airspring run` says. The run watched only 'fr/rig_side',
+    a node that does not exist, so it came back active. Once activated the test finishes
+    with fl's every step applied once and the simulated result."""
+    import re
+    import subprocess
+    import threading
+
+    import rclpy
+    from lifecycle_msgs.msg import State, Transition
+    from rclpy.node import Node
+
+    from rostest import lifecycle, spin_until
+    from test_recovery import AIRSPRING, children, cmdline, wait_for_progress
+
+    sim = simulate('full-car-bump', DURATION)
+    values = config.read_case('full-car-bump')
+    values.update(p0_gauge=sim['p0_gauge']['fl'], level_springs=False, case='fl-corner')
+    case = tmp_path / 'fl-corner.yaml'
+    case.write_text(yaml.safe_dump({'/**': {'ros__parameters': values}}))
+    monkeypatch.setattr(test_hw_bridge, 'CASE', str(case))
+    corner = ('fr/rig', 'fr/bellows', 'fr/pressure_controller')  # (topology.BACKENDS['sim'])
+    with DeviceSim(tmp_path) as dev:
+        run = subprocess.Popen(
+            [AIRSPRING, 'run', '--case', 'full-car-bump', '--set', DURATION, '--set',
+             'delay=0.01', '--set', 'step_timeout=1', '--set', 'abort_timeout=300',
+             '--backend', 'fl=hw,fr=sim,rl=sim,rr=sim', '--set', f'fl.hw.port={dev.port}',
+             '--compose', '--bag', 'bag', '--json'], cwd=tmp_path,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        first = run.stderr.readline()
+        run_dir, domain = re.match(r'airspring: run directory (\S+), ROS domain (\d+),',
+                                   first).groups()
+        wait_for_progress(run, 30)
+        lines = []
+        reader = threading.Thread(target=lambda: lines.extend(run.stderr), daemon=True)
+        reader.start()
+        secret = str(tmp_path / run_dir / 'test.secret')
+        log = tmp_path / run_dir / 'logs' / 'fr.rig_side.log'
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=int(domain))
+        node = Node('held_probe', context=context)
+        ex = rclpy.executors.SingleThreadedExecutor(context=context)
+        ex.add_node(node)
+        try:
+            transition, state = lifecycle(node, ex, 'fr/rig')
+            assert state() == State.PRIMARY_STATE_ACTIVE
+            assert transition(Transition.TRANSITION_DEACTIVATE)  # (anyone may: a stop)
+            spin_until(ex, lambda: False, 1.0)  # (the run's monitor takes the event)
+            side = [p for p in children(run.pid) if 'sim_composed' in cmdline(p) and
+                    '__ns:=/fr ' in cmdline(p)]
+            assert len(side) == 1
+            os.kill(side[0], signal.SIGKILL)
+            assert spin_until(ex, lambda: [p for p in children(run.pid) if p != side[0] and
+                                           'sim_composed' in cmdline(p) and
+                                           '__ns:=/fr ' in cmdline(p)], 30.0)
+            assert spin_until(ex, lambda: log.read_text().count('held (autostart_held)') == 3,
+                              30.0), log.read_text()[-2000:]  # (each of the three nodes)
+            spin_until(ex, lambda: False, 2.0)
+            for name in corner:  # held: none activated itself
+                _, state = lifecycle(node, ex, name)
+                assert state() == State.PRIMARY_STATE_INACTIVE, name
+            assert run.poll() is None
+            for name in corner:
+                out = subprocess.run([AIRSPRING, 'operator', 'activate', '--node', name,
+                                      '--auth-file', secret], capture_output=True, text=True,
+                                     timeout=60, cwd=tmp_path,
+                                     env={**os.environ, 'ROS_DOMAIN_ID': domain})
+                assert (out.returncode, out.stdout, out.stderr) == (
+                    0, f'{name}/activate: active\n', ''), name
+        finally:
+            ex.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown(context=context)
+        stdout = run.stdout.read()
+        run.wait(timeout=180)
+        reader.join(timeout=10)
+        moves = [e['step'] for e in dev.moves()]
+    stderr = ''.join(lines)
+    assert run.returncode == 0, stderr
+    assert 'fr/rig_side exited with code -9; restarting it (1/3)' in stderr
+    release = '; '.join(f'airspring operator activate --node {name} --auth-file '
+                        f'{run_dir}/test.secret' for name in corner)
+    assert f'fr/rig_side had been deactivated during the test: it comes back held; release ' \
+        f'them with {release}\n' in stderr, stderr
+    summary = json.loads(stdout)
+    assert summary['restarts'] == {'fr/rig_side': 1} and summary['final_state'] == 'DONE'
+    assert moves == list(range(301))  # fl's machine applied each step once
+    assert summary['body_acceleration_rms'] == pytest.approx(sim['body_acceleration_rms'],
+                                                             rel=0.01)

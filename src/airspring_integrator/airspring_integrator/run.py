@@ -126,6 +126,16 @@ def composed_specimen_nodes(nodes: list) -> list:
     return out
 
 
+def lifecycle_nodes(package: str, executable: str, label: str) -> list:
+    """The lifecycle nodes of a rig-side process labelled `label`, as their names go on the
+    graph: the process's own node ('rig', 'fl/rig'), or, for a corner's composed sim process
+    ('fl/rig_side', topology.RIG_SIDE_COMPOSED), each of the corner's sim nodes."""
+    if (package, executable) == topology.RIG_SIDE_COMPOSED['sim']:
+        corner = label.rpartition('/')[0]
+        return [topology.specimen_node(corner, node) for _, _, node in topology.BACKENDS['sim']]
+    return [label]
+
+
 def whole_test_specimens(nodes: list):
     """With `--compose`, the specimens of a test of several whose every node is simulated, as
     the whole test's one process (`topology.COMPOSED_RECORDED`) takes them: {corner: its ROS
@@ -423,10 +433,12 @@ class _Monitor:
         self._status_type = TestStatus
         self._deserialize = deserialize_message
 
-    def watch_lifecycle(self, labels) -> None:
-        """Mark held (`self.held`) each of the rig-side nodes `labels` ('rig', 'fl/rig') that
-        leaves the active state during the test, from its lifecycle transition events. A
-        stranger's event can only mark a node held: its restart then waits for the operator."""
+    def watch_lifecycle(self, processes) -> None:
+        """Mark held (`self.held`) each rig-side process of `processes` ({label: its lifecycle
+        nodes}, `lifecycle_nodes`: {'rig': ['rig'], 'fl/rig_side': ['fl/pressure_controller',
+        ...]}) one of whose nodes leaves the active state during the test, from the nodes'
+        lifecycle transition events. A stranger's event can only mark a process held: its
+        restart then waits for the operator."""
         from lifecycle_msgs.msg import State, TransitionEvent
 
         def watch(label):
@@ -435,9 +447,10 @@ class _Monitor:
                         msg.goal_state.id != State.PRIMARY_STATE_ACTIVE:
                     self.held.add(label)
             return on_event
-        for label in labels:  # (rcl_lifecycle's writer: reliable, volatile, depth 10)
-            self.node.create_subscription(TransitionEvent, f'{label}/transition_event',
-                                          watch(label), 10)
+        for label, nodes in processes.items():
+            for node in nodes:  # (rcl_lifecycle's writer: reliable, volatile, depth 10)
+                self.node.create_subscription(TransitionEvent, f'{node}/transition_event',
+                                              watch(label), 10)
 
     def _on_status(self, data: bytes) -> None:
         if status_stamp_ns(data) == 0:
@@ -997,8 +1010,9 @@ def _run_graph(params, backend, replayed, out, bag_path, lock, quiet, extra_env,
                       flush=True)
             progress = _printer(n_steps) if not quiet else (lambda msg: None)
             monitor = _Monitor(progress)
-            monitor.watch_lifecycle([p.label for p in procs
-                                     if getattr(p, 'package', '') in RIG_SIDE_PACKAGES])
+            monitor.watch_lifecycle({p.label: lifecycle_nodes(p.package, p.name, p.label)
+                                     for p in procs
+                                     if getattr(p, 'package', '') in RIG_SIDE_PACKAGES})
             # The live view and this process's monitor are waited for too: their endpoints match
             # before the test starts, so even a short test's progress is shown.
             waited = names + ['live'] * (live is not None) + [topology.MONITOR]
@@ -1063,10 +1077,13 @@ def _run_graph(params, backend, replayed, out, bag_path, lock, quiet, extra_env,
                         again = (*again, '-p', RESTARTED)
                     if monitor is not None and label in monitor.held:
                         again = (*again, '-p', HELD)
+                        nodes = lifecycle_nodes(p.package, p.name, label)
+                        release = '; '.join(f'airspring operator activate --node {node} '
+                                            f'--auth-file {out / "test.secret"}'
+                                            for node in nodes)
                         print(f'airspring: {label} had been deactivated during the test: it '
-                              f'comes back held; release it with airspring operator activate '
-                              f'--node {label} --auth-file {out / "test.secret"}',
-                              file=sys.stderr)
+                              f'comes back held; release {"it" if len(nodes) == 1 else "them"} '
+                              f'with {release}', file=sys.stderr)
                     procs[i] = start(p.package, p.name, *again, label=label)
                     procs.pop()  # start() appended it; it replaces the dead one in place
             # A node that refused its input since the last look (at most PROCESS_CHECK_PERIOD
