@@ -108,3 +108,43 @@ def test_one_abort_request_published_before_the_integrator_starts_ends_its_test(
                 integrator.stop()
     assert code == 1, (tmp_path / 'integrator.log').read_text()[-2000:]
     assert 'aborted by another node: early' in (tmp_path / 'integrator.log').read_text()
+
+
+def test_the_monitor_reports_itself_only_once_its_lifecycle_watches_have_matched(tmp_path):
+    """The integrator starts the test only once `airspring run`'s monitor has reported itself;
+    the monitor reports only once its watch of each rig-side node's lifecycle transitions has
+    matched the node's writer. Before, it reported at once, so a rig deactivated in the test's
+    first second or so was not seen, and after a crash it came back active."""
+    import json
+
+    from std_msgs.msg import String
+
+    case = waiting_case(tmp_path)
+    monitor = _Monitor(lambda msg: None)
+    rig = None
+    try:
+        monitor.watch_lifecycle({'rig': ['rig']})
+        with ros_node('report_probe') as (node, executor):
+            reports = []
+            node.create_subscription(String, topology.MATCH_REPORT.topic,
+                                     lambda m: reports.append(json.loads(m.data)['node']),
+                                     qos(topology.MATCH_REPORT.reader_qos))
+
+            def spin(seconds):
+                for _ in range(int(seconds / 0.05)):
+                    monitor.spin(0.025)
+                    executor.spin_once(timeout_sec=0.025)
+            spin(2.0)  # no rig yet: nothing to watch, no report
+            assert topology.MONITOR not in reports, reports
+            with open(tmp_path / 'rig.log', 'w') as log:
+                rig = NodeProcess('airspring_rig_sim', 'rig',
+                                  ros_args=['--params-file', str(case)], log=log)
+                for _ in range(600):  # at most 30 s
+                    spin(0.05)
+                    if topology.MONITOR in reports:
+                        break
+            assert reports.count(topology.MONITOR) == 1, (reports, (tmp_path / 'rig.log').read_text())
+    finally:
+        if rig is not None:
+            rig.stop()
+        monitor.close()

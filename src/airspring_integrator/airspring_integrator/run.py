@@ -126,14 +126,21 @@ def composed_specimen_nodes(nodes: list) -> list:
     return out
 
 
+# The rig-side executables whose node is a lifecycle node (the sim and hardware backends'; the
+# replay backend's rig is a plain node, which moves nothing).
+LIFECYCLE_EXECUTABLES = frozenset((pkg, exe) for backend in ('sim', 'hw')
+                                  for pkg, exe, _ in topology.BACKENDS[backend])
+
+
 def lifecycle_nodes(package: str, executable: str, label: str) -> list:
     """The lifecycle nodes of a rig-side process labelled `label`, as their names go on the
-    graph: the process's own node ('rig', 'fl/rig'), or, for a corner's composed sim process
-    ('fl/rig_side', topology.RIG_SIDE_COMPOSED), each of the corner's sim nodes."""
+    graph: the process's own node ('rig', 'fl/rig'); for a corner's composed sim process
+    ('fl/rig_side', topology.RIG_SIDE_COMPOSED), each of the corner's sim nodes; none for a
+    process whose node is not a lifecycle node (the replay rig)."""
     if (package, executable) == topology.RIG_SIDE_COMPOSED['sim']:
         corner = label.rpartition('/')[0]
         return [topology.specimen_node(corner, node) for _, _, node in topology.BACKENDS['sim']]
-    return [label]
+    return [label] if (package, executable) in LIFECYCLE_EXECUTABLES else []
 
 
 def whole_test_specimens(nodes: list):
@@ -418,9 +425,13 @@ class _Monitor:
         self.node.create_subscription(TestStatus, topology.STATUS, self._on_status,
                                       qos(topology.STATUS_QOS), raw=True)
         # The integrator waits for this node's report and for its status reader to be matched
-        # (which its own writer's count shows). One report: a timer here would be one more
-        # callback for the operator's Ctrl-C to land in (run's SIGINT handler raises there).
-        self._match_report = MatchReport(self.node, topology.MATCH_REPORT, period=None)
+        # (which its own writer's count shows). One report, made by `spin` once the lifecycle
+        # watches have matched their nodes (watch_lifecycle): a node deactivated after the
+        # test's start is then seen. (A timer here would be one more callback for the
+        # operator's Ctrl-C to land in: run's SIGINT handler raises there.)
+        self._match_report = None
+        self._report = lambda: MatchReport(self.node, topology.MATCH_REPORT, period=None)
+        self._watches = []  # the lifecycle transition-event subscriptions (watch_lifecycle)
         self._abort = self.node.create_client(Trigger, 'abort_test')
         self._status_pub = None
         self._request_pub = None
@@ -438,7 +449,8 @@ class _Monitor:
         nodes}, `lifecycle_nodes`: {'rig': ['rig'], 'fl/rig_side': ['fl/pressure_controller',
         ...]}) one of whose nodes leaves the active state during the test, from the nodes'
         lifecycle transition events. A stranger's event can only mark a process held: its
-        restart then waits for the operator."""
+        restart then waits for the operator. This monitor reports itself to the integrator (which
+        starts the test only then) once each of these subscriptions has matched a writer."""
         from lifecycle_msgs.msg import State, TransitionEvent
 
         def watch(label):
@@ -449,8 +461,8 @@ class _Monitor:
             return on_event
         for label, nodes in processes.items():
             for node in nodes:  # (rcl_lifecycle's writer: reliable, volatile, depth 10)
-                self.node.create_subscription(TransitionEvent, f'{node}/transition_event',
-                                              watch(label), 10)
+                self._watches.append(self.node.create_subscription(
+                    TransitionEvent, f'{node}/transition_event', watch(label), 10))
 
     def _on_status(self, data: bytes) -> None:
         if status_stamp_ns(data) == 0:
@@ -507,6 +519,8 @@ class _Monitor:
         self._abort_published_at = time.monotonic()
 
     def spin(self, seconds: float) -> None:
+        if self._match_report is None and all(w.get_publisher_count() for w in self._watches):
+            self._match_report = self._report()  # (published at once)
         self.executor.spin_once(timeout_sec=seconds)
         if self._abort_reason is not None and (
                 self.last is None or not TestState(self.last.state).final) and \
