@@ -1,0 +1,148 @@
+"""Benchmark (not a test): what a step's commit to an sqlite3 bag costs, by how the rows go in.
+
+    cd /work/main && . ./env.sh && python bench/bag_commit.py [--steps 5000] [--messages 8]
+                                                            [--bytes 150] [--repeats 3]
+
+A step is `--messages` messages of `--bytes` bytes each, committed together, as the recorder
+commits a step (its status the last message). Each way is timed over `--steps` steps, in
+thread CPU time and in wall time per step, on a WAL-mode database with `synchronous=NORMAL` (the
+recorder's), in a temporary directory on the disk of the working directory:
+- `per message, index`: one INSERT per message, rosbag2's index by time kept up to date (what
+  the bag writer did until 2026-12-18);
+- `executemany, index`: one executemany per step, the index kept up to date;
+- `executemany, index at close`: one executemany per step, the index built once at the end
+  (what `BagWriter` does now); the time to build the index is printed apart;
+- `BagWriter`: `airspring_integrator.bag.BagWriter.write` of each message and `commit()`, the
+  recorder's calls, end to end.
+The last line is one JSON object with every figure (median of the repeats) and the load average.
+"""
+
+import argparse
+import json
+import os
+import pathlib
+import statistics
+import sys
+import tempfile
+import time
+
+INSERT = 'INSERT INTO messages (topic_id, timestamp, data) VALUES(?, ?, ?)'
+SCHEMA = ('CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL, '
+          'timestamp INTEGER NOT NULL, data BLOB NOT NULL)')
+INDEX = 'CREATE INDEX timestamp_idx ON messages (timestamp ASC)'
+
+
+def _database(where: pathlib.Path, index: bool):
+    import sqlite3
+    conn = sqlite3.connect(where / 'bag.db3')
+    conn.execute(SCHEMA)
+    if index:
+        conn.execute(INDEX)
+    conn.execute('PRAGMA journal_mode=WAL')
+    conn.execute('PRAGMA synchronous=NORMAL')
+    conn.commit()
+    return conn
+
+
+def _steps(steps: int, messages: int, size: int):
+    data = os.urandom(size)
+    stamp = time.time_ns()
+    for _ in range(steps):
+        rows = []
+        for k in range(messages):
+            stamp += 100_000
+            rows.append((k + 1, stamp, data))
+        yield rows
+
+
+def _timed(steps, run_step, after=None) -> dict:
+    cpu = wall = 0.0
+    t_wall = time.perf_counter()
+    for rows in steps:
+        t = time.thread_time()
+        run_step(rows)
+        cpu += time.thread_time() - t
+    wall = time.perf_counter() - t_wall
+    out = {'cpu_us': cpu, 'wall_us': wall}
+    if after is not None:
+        t = time.perf_counter()
+        after()
+        out['close_ms'] = (time.perf_counter() - t) * 1e3
+    return out
+
+
+def sqlite_way(name: str, args) -> dict:
+    per_message = name == 'per message, index'
+    index = name != 'executemany, index at close'
+    with tempfile.TemporaryDirectory(prefix='bench-bag-', dir='.') as tmp:
+        conn = _database(pathlib.Path(tmp), index)
+        cur = conn.cursor()
+
+        def step(rows):
+            if per_message:
+                for row in rows:
+                    cur.execute(INSERT, row)
+            else:
+                cur.executemany(INSERT, rows)
+            conn.commit()
+
+        def close():
+            if not index:
+                conn.execute(INDEX)
+                conn.commit()
+        out = _timed(_steps(args.steps, args.messages, args.bytes), step, close)
+        conn.close()
+    return out
+
+
+def bag_writer(args) -> dict:
+    from airspring_core import topology
+    from airspring_integrator.bag import BagWriter
+    from airspring_ros import qos
+    topics = [('/' + name, type_name, qos(spec))
+              for name, type_name, spec in topology.RECORDED_TOPICS][:args.messages]
+    with tempfile.TemporaryDirectory(prefix='bench-bag-', dir='.') as tmp:
+        writer = BagWriter(pathlib.Path(tmp) / 'bag')
+
+        def step(rows):
+            for (topic, type_name, q), (_, stamp, data) in zip(topics, rows):
+                writer.write(topic, type_name, q, stamp, data)
+            writer.commit()
+        out = _timed(_steps(args.steps, len(topics), args.bytes), step, writer.close)
+    return out
+
+
+WAYS = ('per message, index', 'executemany, index', 'executemany, index at close', 'BagWriter')
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--steps', type=int, default=5000)
+    ap.add_argument('--messages', type=int, default=8, help='messages per step (default 8)')
+    ap.add_argument('--bytes', type=int, default=150, help='bytes per message (default 150)')
+    ap.add_argument('--repeats', type=int, default=3)
+    args = ap.parse_args(argv)
+    load = os.getloadavg()[0]
+    print(f'bag commit: {args.steps} steps of {args.messages} messages of {args.bytes} B, '
+          f'{args.repeats} repeats, load {load:.2f}', file=sys.stderr)
+    result = {'steps': args.steps, 'messages': args.messages, 'bytes': args.bytes,
+              'loadavg_start': load}
+    runs = {way: [] for way in WAYS}
+    for _ in range(args.repeats):  # (the ways alternated, so a slower minute hits each)
+        for way in WAYS:
+            runs[way].append(bag_writer(args) if way == 'BagWriter' else sqlite_way(way, args))
+    for way in WAYS:
+        cpu = statistics.median(r['cpu_us'] for r in runs[way]) / args.steps * 1e6
+        wall = statistics.median(r['wall_us'] for r in runs[way]) / args.steps * 1e6
+        close = statistics.median(r.get('close_ms', 0.0) for r in runs[way])
+        print(f'  {way:30s} {cpu:6.1f} µs CPU, {wall:6.1f} µs wall per step; close '
+              f'{close:.1f} ms', file=sys.stderr)
+        result[way] = {'cpu_us_per_step': round(cpu, 1), 'wall_us_per_step': round(wall, 1),
+                       'close_ms': round(close, 1)}
+    result['loadavg_end'] = os.getloadavg()[0]
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
