@@ -8,10 +8,11 @@ from rclpy.node import Node
 
 
 @contextlib.contextmanager
-def ros_node(name: str):
-    """An rclpy context and node in the test process, shut down afterwards."""
+def ros_node(name: str, domain_id=None):
+    """An rclpy context and node in the test process (on ROS domain `domain_id`, else the
+    environment's), shut down afterwards."""
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(context=context, **({} if domain_id is None else {'domain_id': int(domain_id)}))
     node = Node(name, context=context)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)

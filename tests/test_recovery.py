@@ -370,18 +370,41 @@ def test_airspring_run_restarts_a_crashed_rig_and_finishes(tmp_path, reference):
     assert_same_trajectory(bag_series(tmp_path / 'bag'), reference)
 
 
+def follow(run, step: int = 30):
+    """`airspring run`'s run directory and ROS domain (its first line); once it reports `step`,
+    its further stderr lines, collected by a thread: (run_dir, domain, lines, thread)."""
+    import threading
+
+    first = run.stderr.readline()
+    run_dir, domain = re.match(r'airspring: run directory (\S+), ROS domain (\d+),',
+                               first).groups()
+    wait_for_progress(run, step)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(run.stderr), daemon=True)
+    reader.start()
+    return run_dir, domain, lines, reader
+
+
+def deactivate(node, executor, name: str) -> None:
+    """Deactivate the active lifecycle node `name` (anyone may: a stop), then spin 1 s for
+    `airspring run`'s monitor to take the transition event."""
+    from lifecycle_msgs.msg import State, Transition
+    from rostest import lifecycle
+
+    transition, state = lifecycle(node, executor, name)
+    assert state() == State.PRIMARY_STATE_ACTIVE
+    assert transition(Transition.TRANSITION_DEACTIVATE)
+    spin_until(executor, lambda: False, 1.0)
+
+
 def test_a_rig_deactivated_during_the_test_comes_back_held_after_a_crash(tmp_path, reference):
     """A rig-side node that left the active state during the test (deactivated: anyone may)
     and then crashed is started again held (run.HELD, parameter autostart_held): configured
     and inactive until the operator's `airspring operator activate`, as it was before the
     crash; it used to come back active by its own autostart. Once activated the test finishes
     with the uninterrupted run's trajectory."""
-    import threading
-
-    import rclpy
-    from lifecycle_msgs.msg import State, Transition
-    from rclpy.node import Node
-    from rostest import lifecycle
+    from lifecycle_msgs.msg import State
+    from rostest import lifecycle, ros_node
 
     # (abort_timeout: the watchdog holds the test from the deactivation until the operator's
     # activate, which on a loaded machine can take longer than its default 30 s)
@@ -389,23 +412,9 @@ def test_a_rig_deactivated_during_the_test_comes_back_held_after_a_crash(tmp_pat
                             '--set', 'step_timeout=1', '--set', 'abort_timeout=300', '--bag',
                             'bag', '--json'], cwd=tmp_path,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    first = run.stderr.readline()
-    run_dir, domain = re.match(r'airspring: run directory (\S+), ROS domain (\d+),',
-                               first).groups()
-    wait_for_progress(run, 30)
-    lines = []
-    reader = threading.Thread(target=lambda: lines.extend(run.stderr), daemon=True)
-    reader.start()
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(domain))
-    node = Node('held_probe', context=context)
-    ex = rclpy.executors.SingleThreadedExecutor(context=context)
-    ex.add_node(node)
-    try:
-        transition, state = lifecycle(node, ex, 'rig')
-        assert state() == State.PRIMARY_STATE_ACTIVE
-        assert transition(Transition.TRANSITION_DEACTIVATE)  # (anyone may: a stop)
-        spin_until(ex, lambda: False, 1.0)  # (the run's monitor takes the transition event)
+    run_dir, domain, lines, reader = follow(run)
+    with ros_node('held_probe', domain) as (node, ex):
+        deactivate(node, ex, 'rig')
         rig = [p for p in children(run.pid) if '/lib/airspring_rig_sim/rig ' in cmdline(p)]
         assert len(rig) == 1
         os.kill(rig[0], signal.SIGKILL)
@@ -423,10 +432,6 @@ def test_a_rig_deactivated_during_the_test_comes_back_held_after_a_crash(tmp_pat
                              text=True, timeout=60, cwd=tmp_path,
                              env={**os.environ, 'ROS_DOMAIN_ID': domain})
         assert (out.returncode, out.stdout, out.stderr) == (0, 'rig/activate: active\n', '')
-    finally:
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
     stdout = run.stdout.read()  # (stderr is the reader thread's alone)
     run.wait(timeout=180)
     reader.join(timeout=10)

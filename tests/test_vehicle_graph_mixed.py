@@ -19,15 +19,21 @@ from test_vehicle_graph import DURATION, simulate
 from test_graph import airspring
 
 
-@pytest.mark.parametrize('compose', [False, True], ids=['separate', 'composed'])
-def test_one_corner_on_the_hardware_bridge_three_on_sim_rigs(tmp_path, monkeypatch, compose):
+def fl_on_the_device(tmp_path, monkeypatch) -> dict:
+    """`airspring simulate` of the full car; the device simulator (DeviceSim) then takes corner
+    fl's spring, at its levelled p0_gauge."""
     sim = simulate('full-car-bump', DURATION)
-    # the device simulator takes a case's spring: corner fl's, at its levelled p0_gauge
     values = config.read_case('full-car-bump')
     values.update(p0_gauge=sim['p0_gauge']['fl'], level_springs=False, case='fl-corner')
     case = tmp_path / 'fl-corner.yaml'
     case.write_text(yaml.safe_dump({'/**': {'ros__parameters': values}}))
     monkeypatch.setattr(test_hw_bridge, 'CASE', str(case))
+    return sim
+
+
+@pytest.mark.parametrize('compose', [False, True], ids=['separate', 'composed'])
+def test_one_corner_on_the_hardware_bridge_three_on_sim_rigs(tmp_path, monkeypatch, compose):
+    sim = fl_on_the_device(tmp_path, monkeypatch)
     with DeviceSim(tmp_path) as dev:
         out = airspring('run', '--case', 'full-car-bump', '--set', DURATION, '--backend',
                         'fl=hw,fr=sim,rl=sim,rr=sim', '--set', f'fl.hw.port={dev.port}',
@@ -70,23 +76,14 @@ def test_a_corners_sim_process_deactivated_during_the_test_comes_back_held_after
     the operator activates each, as `airspring run` says. The run watched only 'fr/rig_side',
     a node that does not exist, so it came back active. Once activated the test finishes
     with fl's every step applied once and the simulated result."""
-    import re
     import subprocess
-    import threading
 
-    import rclpy
-    from lifecycle_msgs.msg import State, Transition
-    from rclpy.node import Node
+    from lifecycle_msgs.msg import State
 
-    from rostest import lifecycle, spin_until
-    from test_recovery import AIRSPRING, children, cmdline, wait_for_progress
+    from rostest import lifecycle, ros_node, spin_until
+    from test_recovery import AIRSPRING, children, cmdline, deactivate, follow
 
-    sim = simulate('full-car-bump', DURATION)
-    values = config.read_case('full-car-bump')
-    values.update(p0_gauge=sim['p0_gauge']['fl'], level_springs=False, case='fl-corner')
-    case = tmp_path / 'fl-corner.yaml'
-    case.write_text(yaml.safe_dump({'/**': {'ros__parameters': values}}))
-    monkeypatch.setattr(test_hw_bridge, 'CASE', str(case))
+    sim = fl_on_the_device(tmp_path, monkeypatch)
     corner = ('fr/rig', 'fr/bellows', 'fr/pressure_controller')  # (topology.BACKENDS['sim'])
     with DeviceSim(tmp_path) as dev:
         run = subprocess.Popen(
@@ -95,25 +92,11 @@ def test_a_corners_sim_process_deactivated_during_the_test_comes_back_held_after
              '--backend', 'fl=hw,fr=sim,rl=sim,rr=sim', '--set', f'fl.hw.port={dev.port}',
              '--compose', '--bag', 'bag', '--json'], cwd=tmp_path,
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        first = run.stderr.readline()
-        run_dir, domain = re.match(r'airspring: run directory (\S+), ROS domain (\d+),',
-                                   first).groups()
-        wait_for_progress(run, 30)
-        lines = []
-        reader = threading.Thread(target=lambda: lines.extend(run.stderr), daemon=True)
-        reader.start()
+        run_dir, domain, lines, reader = follow(run)
         secret = str(tmp_path / run_dir / 'test.secret')
         log = tmp_path / run_dir / 'logs' / 'fr.rig_side.log'
-        context = rclpy.Context()
-        rclpy.init(context=context, domain_id=int(domain))
-        node = Node('held_probe', context=context)
-        ex = rclpy.executors.SingleThreadedExecutor(context=context)
-        ex.add_node(node)
-        try:
-            transition, state = lifecycle(node, ex, 'fr/rig')
-            assert state() == State.PRIMARY_STATE_ACTIVE
-            assert transition(Transition.TRANSITION_DEACTIVATE)  # (anyone may: a stop)
-            spin_until(ex, lambda: False, 1.0)  # (the run's monitor takes the event)
+        with ros_node('held_probe', domain) as (node, ex):
+            deactivate(node, ex, 'fr/rig')
             side = [p for p in children(run.pid) if 'sim_composed' in cmdline(p) and
                     '__ns:=/fr ' in cmdline(p)]
             assert len(side) == 1
@@ -135,10 +118,6 @@ def test_a_corners_sim_process_deactivated_during_the_test_comes_back_held_after
                                      env={**os.environ, 'ROS_DOMAIN_ID': domain})
                 assert (out.returncode, out.stdout, out.stderr) == (
                     0, f'{name}/activate: active\n', ''), name
-        finally:
-            ex.shutdown()
-            node.destroy_node()
-            rclpy.try_shutdown(context=context)
         stdout = run.stdout.read()
         run.wait(timeout=180)
         reader.join(timeout=10)
