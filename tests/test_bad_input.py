@@ -471,7 +471,9 @@ def assert_one_line_exit_2(out, *expect):
     (('operator', 'resume', '--auth-file', 'no-such.secret'),
      ('auth_file no-such.secret: cannot open: No such file or directory',)),
     (('operator', 'resume', '--namespace', 'cell 2'), ("--namespace 'cell 2' is not a ROS",)),
-    (('operator', 'activate'), ('activate needs --node NODE (the rig-side node: rig, fl/rig)',)),
+    # (a command-line mistake found by the command's code points to its --help, as argparse's)
+    (('operator', 'activate'), ('activate needs --node NODE (the rig-side node: rig, fl/rig) '
+                                '(airspring operator --help)',)),
     (('operator', 'resume', '--node', 'rig'),
      ('--node is for activate only (the integrator answers resume)',)),
     (('operator', 'activate', '--node', '/fl/rig'), ("--node '/fl/rig' is not a node name",)),

@@ -65,7 +65,13 @@ RUN_BACKENDS = {'sim': 'the simulated rig, bellows and pressure controller (defa
 
 
 class UsageError(Exception):
-    """An error in the command line or its inputs: reported in one line, exit code 2."""
+    """An error in the command line: reported in one line that points to the command's --help,
+    exit code 2."""
+
+
+class InputError(UsageError):
+    """An error in what the command line names (a file's contents, a parameter's value against
+    the case): one line, exit code 2, without the --help pointer."""
 
 
 def _write_csv(path, columns: dict) -> None:
@@ -282,7 +288,7 @@ def cmd_run(args) -> int:
                    resume_last_step=last, live=_live(args), compose=args.compose,
                    plot=not args.no_plot, run_dir=args.run_dir)
     except PreflightError as exc:
-        raise UsageError(str(exc)) from None
+        raise InputError(str(exc)) from None
     except RunError as exc:
         print(f'airspring: error: {" ".join(str(exc).split())}', file=sys.stderr)
         return EXIT_FAILED
@@ -333,7 +339,7 @@ def cmd_batch(args) -> int:
         batch.check(tests, args.set or (), vary, out, jobs)
         batch.make_dir(out)
     except batch.BatchError as exc:
-        raise UsageError(str(exc)) from None
+        raise InputError(str(exc)) from None
     print(f'airspring: batch directory {out}: {len(tests)} tests, {jobs} at a time',
           file=sys.stderr)
     try:
@@ -752,6 +758,7 @@ def _stdout_gone() -> bool:
 
 
 def main(argv=None) -> int:
+    args = None
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
@@ -770,6 +777,9 @@ def main(argv=None) -> int:
         if not isinstance(exc, (ValueError, UsageError, FileNotFoundError, OSError)):
             raise  # (argparse's SystemExit included)
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if isinstance(exc, UsageError) and not isinstance(exc, InputError) and \
+                getattr(args, 'command', None):
+            msg += f' (airspring {args.command} --help)'  # (where argparse's errors point)
         print(f'airspring: error: {msg}', file=sys.stderr)
         return EXIT_USAGE
 
