@@ -7,11 +7,13 @@ A step is `--messages` messages of `--bytes` bytes each, committed together, as 
 commits a step (its status the last message). Each way is timed over `--steps` steps, in
 thread CPU time and in wall time per step, on a WAL-mode database with `synchronous=NORMAL` (the
 recorder's), in a temporary directory on the disk of the working directory:
-- `per message, index`: one INSERT per message, rosbag2's index by time kept up to date (what
-  the bag writer did until 2026-12-18);
-- `executemany, index`: one executemany per step, the index kept up to date;
-- `executemany, index at close`: one executemany per step, the index built once at the end
-  (what `BagWriter` does now); the time to build the index is printed apart;
+- `rosbags Writer.write`: rosbags' `Writer.write` of each message and one commit a step (what
+  `BagWriter` did until 2026-12-18), rosbag2's index by time kept up to date;
+- `per message, index`: one INSERT per message, the index kept up to date;
+- `executemany, index`: one executemany per step, the index kept up to date (what `BagWriter`
+  does now, below its Python calls);
+- `executemany, index at close`: the same with the index built once at the end (what the index
+  costs; the time to build it is printed apart);
 - `BagWriter`: `airspring_integrator.bag.BagWriter.write` of each message and `commit()`, the
   recorder's calls, end to end.
 The last line is one JSON object with every figure (median of the repeats) and the load average.
@@ -95,6 +97,34 @@ def sqlite_way(name: str, args) -> dict:
     return out
 
 
+def rosbags_writer(args) -> dict:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from airspring_core import topology
+    from airspring_integrator.bag import typestore
+    from airspring_integrator.bag.msgtypes import to_qos
+    from airspring_ros import qos
+    store = typestore()
+    with tempfile.TemporaryDirectory(prefix='bench-bag-', dir='.') as tmp:
+        writer = Writer(pathlib.Path(tmp) / 'bag', version=9,
+                        storage_plugin=StoragePlugin.SQLITE3)
+        writer.open()
+        conn = writer.storage.conn
+        conn.execute('PRAGMA journal_mode=WAL')
+        conn.execute('PRAGMA synchronous=NORMAL')
+        connections = [writer.add_connection('/' + name, type_name, typestore=store,
+                                             offered_qos_profiles=[to_qos(qos(spec))])
+                       for name, type_name, spec in topology.RECORDED_TOPICS][:args.messages]
+        conn.commit()
+
+        def step(rows):
+            for connection, (_, stamp, data) in zip(connections, rows):
+                writer.write(connection, stamp, data)
+            conn.commit()
+        out = _timed(_steps(args.steps, len(connections), args.bytes), step, writer.close)
+    return out
+
+
 def bag_writer(args) -> dict:
     from airspring_core import topology
     from airspring_integrator.bag import BagWriter
@@ -112,7 +142,9 @@ def bag_writer(args) -> dict:
     return out
 
 
-WAYS = ('per message, index', 'executemany, index', 'executemany, index at close', 'BagWriter')
+WAYS = ('rosbags Writer.write', 'per message, index', 'executemany, index',
+        'executemany, index at close', 'BagWriter')
+RUNNERS = {'rosbags Writer.write': rosbags_writer, 'BagWriter': bag_writer}
 
 
 def main(argv=None) -> int:
@@ -130,7 +162,7 @@ def main(argv=None) -> int:
     runs = {way: [] for way in WAYS}
     for _ in range(args.repeats):  # (the ways alternated, so a slower minute hits each)
         for way in WAYS:
-            runs[way].append(bag_writer(args) if way == 'BagWriter' else sqlite_way(way, args))
+            runs[way].append(RUNNERS[way](args) if way in RUNNERS else sqlite_way(way, args))
     for way in WAYS:
         cpu = statistics.median(r['cpu_us'] for r in runs[way]) / args.steps * 1e6
         wall = statistics.median(r['wall_us'] for r in runs[way]) / args.steps * 1e6

@@ -145,15 +145,6 @@ os.kill(os.getpid(), signal.SIGKILL)
 '''
 
 
-def timestamp_indexes(db) -> list:
-    """The indexes of an sqlite3 bag's messages table."""
-    conn = sqlite3.connect(f'file:{db}?mode=ro', uri=True)
-    try:
-        return [r[1] for r in conn.execute("PRAGMA index_list('messages')")]
-    finally:
-        conn.close()
-
-
 def test_sigkilled_sqlite3_writer_leaves_every_committed_message(tmp_path):
     # 503 messages, committed in steps of five: the 500 committed ones survive the kill, the
     # three of the step in flight do not.
@@ -162,10 +153,8 @@ def test_sigkilled_sqlite3_writer_leaves_every_committed_message(tmp_path):
                           timeout=60)
     assert proc.returncode == -signal.SIGKILL
     assert not (bag / 'metadata.yaml').exists()
-    assert timestamp_indexes(bag / 'bag.db3') == []  # a writer builds it when it closes
     record = read_bag(bag)  # reindexes
     assert (bag / 'metadata.yaml').exists() and not (bag / 'bag.db3-wal').exists()
-    assert timestamp_indexes(bag / 'bag.db3') == ['timestamp_idx']  # rosbag2's, built now
     assert not record.complete
     assert [m.step for _, m in record.topics['/displacement_command']] == list(range(500))
     assert record.parameters == {'dt': 0.01}

@@ -437,7 +437,7 @@ class _Monitor:
         self._request_pub = None
         self.abort_sent_at = None
         self.committed = -1  # the highest step a status has named (RESTARTED)
-        self.held = set()  # rig-side nodes that left the active state (watch_lifecycle, HELD)
+        self.held = set()  # rig-side processes (labels) a node of which left the active state
         self._abort_reason = None  # the cause of abort_with, re-sent until followed
         self._abort_published_at = 0.0
         self._trigger = Trigger

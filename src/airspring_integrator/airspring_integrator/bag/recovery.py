@@ -10,7 +10,7 @@ from io import StringIO
 from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
 from ruamel.yaml import YAML
 
-from airspring_integrator.bag.writer import BAG_VERSION, CUSTOM_TABLE, TIMESTAMP_INDEX
+from airspring_integrator.bag.writer import BAG_VERSION, CUSTOM_TABLE
 
 
 def _one_line(exc: BaseException, limit: int = 300) -> str:
@@ -44,8 +44,7 @@ def _connect(db: pathlib.Path) -> sqlite3.Connection:
 def reindex(path) -> pathlib.Path:
     """Rebuild metadata.yaml of an sqlite3 bag from its database (like `ros2 bag reindex`).
 
-    Recovers what a killed writer committed (WAL replayed), including custom_data, and builds
-    the index by time that the writer builds only at close. The bag stays
+    Recovers what a killed writer committed (WAL replayed), including custom_data. The bag stays
     marked incomplete (`read_bag(...).complete` is False). Returns the metadata.yaml path.
     """
     path = pathlib.Path(path)
@@ -58,11 +57,6 @@ def reindex(path) -> pathlib.Path:
         mode = conn.execute('PRAGMA journal_mode=DELETE').fetchone()[0]
         if mode.lower() != 'delete':
             raise ValueError(f'bag {path} is still being written')
-        try:  # (a writer builds it only when it closes; a bag reads as well without it)
-            conn.execute(TIMESTAMP_INDEX)
-            conn.commit()
-        except sqlite3.OperationalError:  # no room for it on the disk
-            conn.rollback()
         topics = conn.execute(
             'SELECT topics.id, name, type, serialization_format, offered_qos_profiles, '
             'type_description_hash, count(messages.id) FROM topics LEFT JOIN messages '

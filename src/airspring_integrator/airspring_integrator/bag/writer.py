@@ -5,6 +5,7 @@ table of its own so that `reindex` recovers it (see the package docstring)."""
 from __future__ import annotations
 
 import pathlib
+import sqlite3
 from typing import Any, Mapping, Optional
 
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -24,19 +25,12 @@ KEY_SOFTWARE_VERSION = 'software_version'
 # Table of custom_data kept inside the sqlite3 database, so that reindex() recovers it.
 CUSTOM_TABLE = 'airspring_custom_data'
 
-# rosbag2's index of the messages by time. A bag being written has none (keeping it up to date
-# took about a third of the CPU of a step's commit); closing the bag, or `reindex` after a
-# crash, builds it.
-TIMESTAMP_INDEX = 'CREATE INDEX IF NOT EXISTS timestamp_idx ON messages (timestamp ASC)'
-
 
 class _KillSafeSqlite3Writer(Sqlite3Writer):
-    """rosbags' sqlite3 storage in a WAL-mode database, committing when told to, with the
-    index by time built at close."""
+    """rosbags' sqlite3 storage in a WAL-mode database, committing when told to."""
 
     def __init__(self, path: pathlib.Path, compression) -> None:
         super().__init__(path, compression)
-        self.conn.execute('DROP INDEX timestamp_idx')  # built at close (TIMESTAMP_INDEX)
         self.conn.execute('PRAGMA journal_mode=WAL')
         # NORMAL in WAL mode: a process crash loses nothing committed; a power cut may lose the
         # last commits but never corrupts the database.
@@ -69,7 +63,6 @@ class _KillSafeSqlite3Writer(Sqlite3Writer):
     def close(self, version: int, metadata: str) -> None:
         self.cursor.execute('INSERT INTO metadata(metadata_version, metadata) VALUES(?, ?)',
                             (version, metadata))
-        self.conn.execute(TIMESTAMP_INDEX)
         self.conn.commit()
         self.conn.execute('PRAGMA optimize')
         # Back to a plain rollback-journal file: checkpoints the WAL and removes -wal/-shm, so
@@ -162,7 +155,13 @@ class BagWriter:
         storage = self._writer.storage
         if isinstance(storage, _KillSafeSqlite3Writer):
             rows, self._rows = self._rows, []
-            storage.commit(rows)
+            try:
+                storage.commit(rows)  # (on any error nothing of `rows` is in the database)
+            except (sqlite3.Error, OSError):
+                raise  # dropped: the recorder stops recording
+            except BaseException:
+                self._rows = rows + self._rows  # interrupted (Ctrl-C): close() commits them
+                raise
             self._counted(rows)
         self.committed_count = self.message_count
 
