@@ -446,8 +446,8 @@ class _Monitor:
 
     def watch_lifecycle(self, processes) -> None:
         """Mark held (`self.held`) each rig-side process of `processes` ({label: its lifecycle
-        nodes}, `lifecycle_nodes`: {'rig': ['rig'], 'fl/rig_side': ['fl/pressure_controller',
-        ...]}) one of whose nodes leaves the active state during the test, from the nodes'
+        nodes}, `lifecycle_nodes`: {'rig': ['rig'], 'fl/rig_side': ['fl/rig', 'fl/bellows',
+        'fl/pressure_controller']}) one of whose nodes leaves the active state during the test, from the nodes'
         lifecycle transition events. A stranger's event can only mark a process held: its
         restart then waits for the operator. This monitor reports itself to the integrator (which
         starts the test only then) once each of these subscriptions has matched a writer."""
