@@ -2,6 +2,7 @@
 
     cd /work/main && . ./env.sh && python bench/bag_commit.py [--steps 5000] [--messages 8]
                                                             [--bytes 150] [--repeats 3]
+                                                            [--rest-us 0]
 
 A step is `--messages` messages of `--bytes` bytes each, committed together, as the recorder
 commits a step (its status the last message). Each way is timed over `--steps` steps, in
@@ -15,7 +16,12 @@ recorder's), in a temporary directory on the disk of the working directory:
 - `executemany, index at close`: the same with the index built once at the end (what the index
   costs; the time to build it is printed apart);
 - `BagWriter`: `airspring_integrator.bag.BagWriter.write` of each message and `commit()`, the
-  recorder's calls, end to end.
+  recorder's calls, end to end;
+- `BagWriter, no WAL flusher`: the same with its WAL flusher's thread asleep (it syncs the WAL
+  every 20 ms, so that sqlite's checkpoint inside a commit finds it on the disk already).
+`--rest-us` spends that much CPU between two steps' commits, as the rest of a test's step does
+(the flusher's syncs then overlap a step's work; back to back, the commits wait for the disk
+anyway).
 The last line is one JSON object with every figure (median of the repeats) and the load average.
 """
 
@@ -57,14 +63,21 @@ def _steps(steps: int, messages: int, size: int):
         yield rows
 
 
-def _timed(steps, run_step, after=None) -> dict:
+def _timed(steps, run_step, after=None, rest_us: float = 0.0) -> dict:
     cpu = wall = 0.0
     t_wall = time.perf_counter()
+    done = 0
     for rows in steps:
+        done += 1
+        if rest_us:
+            until = time.perf_counter() + rest_us * 1e-6
+            while time.perf_counter() < until:
+                pass
         t = time.thread_time()
         run_step(rows)
         cpu += time.thread_time() - t
     wall = time.perf_counter() - t_wall
+    wall -= done * rest_us * 1e-6  # (the time between the commits)
     out = {'cpu_us': cpu, 'wall_us': wall}
     if after is not None:
         t = time.perf_counter()
@@ -92,7 +105,7 @@ def sqlite_way(name: str, args) -> dict:
             if not index:
                 conn.execute(INDEX)
                 conn.commit()
-        out = _timed(_steps(args.steps, args.messages, args.bytes), step, close)
+        out = _timed(_steps(args.steps, args.messages, args.bytes), step, close, args.rest_us)
         conn.close()
     return out
 
@@ -121,30 +134,40 @@ def rosbags_writer(args) -> dict:
             for connection, (_, stamp, data) in zip(connections, rows):
                 writer.write(connection, stamp, data)
             conn.commit()
-        out = _timed(_steps(args.steps, len(connections), args.bytes), step, writer.close)
+        out = _timed(_steps(args.steps, len(connections), args.bytes), step, writer.close,
+                     args.rest_us)
     return out
 
 
-def bag_writer(args) -> dict:
+def bag_writer(args, flusher: bool = True) -> dict:
     from airspring_core import topology
-    from airspring_integrator.bag import BagWriter
+    from airspring_integrator.bag import BagWriter, writer as bag_writer_module
     from airspring_ros import qos
     topics = [('/' + name, type_name, qos(spec))
               for name, type_name, spec in topology.RECORDED_TOPICS][:args.messages]
+    flusher_class = bag_writer_module._WalFlusher
     with tempfile.TemporaryDirectory(prefix='bench-bag-', dir='.') as tmp:
-        writer = BagWriter(pathlib.Path(tmp) / 'bag')
+        defaults = flusher_class.__init__.__defaults__
+        if not flusher:
+            flusher_class.__init__.__defaults__ = (1e9,)  # [s] its period: asleep
+        try:
+            writer = BagWriter(pathlib.Path(tmp) / 'bag')
+        finally:
+            flusher_class.__init__.__defaults__ = defaults
 
         def step(rows):
             for (topic, type_name, q), (_, stamp, data) in zip(topics, rows):
                 writer.write(topic, type_name, q, stamp, data)
             writer.commit()
-        out = _timed(_steps(args.steps, len(topics), args.bytes), step, writer.close)
+        out = _timed(_steps(args.steps, len(topics), args.bytes), step, writer.close,
+                     args.rest_us)
     return out
 
 
 WAYS = ('rosbags Writer.write', 'per message, index', 'executemany, index',
-        'executemany, index at close', 'BagWriter')
-RUNNERS = {'rosbags Writer.write': rosbags_writer, 'BagWriter': bag_writer}
+        'executemany, index at close', 'BagWriter', 'BagWriter, no WAL flusher')
+RUNNERS = {'rosbags Writer.write': rosbags_writer, 'BagWriter': bag_writer,
+           'BagWriter, no WAL flusher': lambda args: bag_writer(args, flusher=False)}
 
 
 def main(argv=None) -> int:
@@ -153,12 +176,14 @@ def main(argv=None) -> int:
     ap.add_argument('--messages', type=int, default=8, help='messages per step (default 8)')
     ap.add_argument('--bytes', type=int, default=150, help='bytes per message (default 150)')
     ap.add_argument('--repeats', type=int, default=3)
+    ap.add_argument('--rest-us', type=float, default=0.0,
+                    help='µs of CPU spent between two commits (default 0)')
     args = ap.parse_args(argv)
     load = os.getloadavg()[0]
     print(f'bag commit: {args.steps} steps of {args.messages} messages of {args.bytes} B, '
           f'{args.repeats} repeats, load {load:.2f}', file=sys.stderr)
     result = {'steps': args.steps, 'messages': args.messages, 'bytes': args.bytes,
-              'loadavg_start': load}
+              'rest_us': args.rest_us, 'loadavg_start': load}
     runs = {way: [] for way in WAYS}
     for _ in range(args.repeats):  # (the ways alternated, so a slower minute hits each)
         for way in WAYS:

@@ -7,6 +7,7 @@ import signal
 import sqlite3
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -126,6 +127,58 @@ def test_existing_path_is_refused(tmp_path):
     with pytest.raises(ValueError, match='storage'):
         BagWriter(tmp_path / 'new', 'rosbag')
 
+
+def _one_command(writer: BagWriter, i: int) -> None:
+    name, type_name, spec = next(t for t in topology.RECORDED_TOPICS
+                                 if t[0] == topology.DISPLACEMENT_COMMAND)
+    writer.write('/' + name, type_name, airspring_ros.qos(spec), 1_000_000 + i,
+                 serialize_message(sample(type_name, i)))
+    writer.commit()
+
+
+def test_a_close_that_a_reader_made_fail_can_be_tried_again_and_writes_one_metadata_row(
+        tmp_path):
+    bag = tmp_path / 'bag'
+    writer = BagWriter(bag)
+    _one_command(writer, 1)
+    reader = sqlite3.connect(f'file:{bag / "bag.db3"}?mode=ro', uri=True, isolation_level=None)
+    reader.execute('BEGIN')
+    assert reader.execute('SELECT count(*) FROM messages').fetchone() == (1,)
+    with pytest.raises(sqlite3.OperationalError, match='locked'):
+        writer.close()  # (the database cannot leave WAL mode while the reader holds it)
+    reader.execute('COMMIT')
+    reader.close()
+    writer.close()
+    with sqlite3.connect(bag / 'bag.db3') as db:
+        assert db.execute('SELECT count(*) FROM metadata').fetchone() == (1,)
+    assert sorted(p.name for p in bag.iterdir()) == ['bag.db3', 'metadata.yaml']
+    info = read_bag(bag)
+    assert info.complete and sum(len(m) for m in info.topics.values()) == 1
+
+
+def _open_files() -> set:
+    return {os.readlink(f'/proc/self/fd/{fd}') for fd in os.listdir('/proc/self/fd')
+            if os.path.exists(f'/proc/self/fd/{fd}')}
+
+
+def test_the_wal_is_synced_on_a_thread_of_its_own_while_the_bag_is_open(tmp_path):
+    bag = tmp_path / 'bag'
+    writer = BagWriter(bag)
+    flusher = writer._writer.storage.flusher
+    wal = str(bag / 'bag.db3-wal')
+    assert wal in _open_files()
+    deadline = time.monotonic() + 10.0
+    i = 0
+    while flusher.syncs < 3 and time.monotonic() < deadline:
+        i += 1
+        _one_command(writer, i)
+        time.sleep(0.005)
+    assert flusher.syncs >= 3  # (every 20 ms)
+    assert 'wal-flush bag.db3-wal' in {t.name for t in threading.enumerate()}
+    writer.close()
+    assert 'wal-flush bag.db3-wal' not in {t.name for t in threading.enumerate()}
+    assert wal not in _open_files()
+    assert sum(len(m) for m in read_bag(bag).topics.values()) == i
 
 KILLED_WRITER = r'''
 import os, signal, sys

@@ -4,8 +4,10 @@ table of its own so that `reindex` recovers it (see the package docstring)."""
 
 from __future__ import annotations
 
+import os
 import pathlib
 import sqlite3
+import threading
 from typing import Any, Mapping, Optional
 
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -26,6 +28,45 @@ KEY_SOFTWARE_VERSION = 'software_version'
 CUSTOM_TABLE = 'airspring_custom_data'
 
 
+class _WalFlusher:
+    """Writes a WAL file's data to the disk every `period` seconds, on a thread of its own.
+
+    In WAL mode with `synchronous=NORMAL` a commit writes no data to the disk; the checkpoint
+    that sqlite runs inside a commit every 1,000 pages (about 280 steps of a test) first syncs
+    the WAL, everything written since the last one, and the committing thread waits for it
+    (13-15 ms on this project's machine, bench/bag_commit.py). Synced here beforehand, most of
+    it is on the disk already when the checkpoint comes. The sync only moves data to the disk
+    sooner: what a commit or a checkpoint guarantees, and when, is as without it.
+    """
+
+    PERIOD = 0.02  # [s]
+
+    def __init__(self, wal: pathlib.Path, period: float = PERIOD) -> None:
+        self._fd = os.open(wal, os.O_RDONLY)
+        self._stop = threading.Event()
+        self.syncs = 0
+        self._thread = threading.Thread(target=self._run, args=(period,), daemon=True,
+                                        name=f'wal-flush {wal.name}')
+        self._thread.start()
+
+    def _run(self, period: float) -> None:
+        while not self._stop.wait(period):
+            try:
+                os.fdatasync(self._fd)  # (the GIL released meanwhile)
+            except OSError:
+                return  # the commit's own checkpoint syncs as without this thread
+            self.syncs += 1
+
+    def stop(self) -> None:
+        """Stop the thread and close the file; idempotent."""
+        if self._fd is None:
+            return
+        self._stop.set()
+        self._thread.join()
+        os.close(self._fd)
+        self._fd = None
+
+
 class _KillSafeSqlite3Writer(Sqlite3Writer):
     """rosbags' sqlite3 storage in a WAL-mode database, committing when told to."""
 
@@ -38,6 +79,8 @@ class _KillSafeSqlite3Writer(Sqlite3Writer):
         self.conn.execute(
             f'CREATE TABLE {CUSTOM_TABLE}(key TEXT PRIMARY KEY, value TEXT NOT NULL)')
         self.conn.commit()
+        self.flusher = _WalFlusher(self.path.with_name(self.path.name + '-wal'))
+        self._metadata_written = False
 
     def add_connection(self, connection, offered_qos_profiles: str) -> None:
         super().add_connection(connection, offered_qos_profiles)
@@ -61,9 +104,14 @@ class _KillSafeSqlite3Writer(Sqlite3Writer):
         self.conn.commit()
 
     def close(self, version: int, metadata: str) -> None:
-        self.cursor.execute('INSERT INTO metadata(metadata_version, metadata) VALUES(?, ?)',
-                            (version, metadata))
-        self.conn.commit()
+        """Write the metadata row once, and leave a single .db3 file; a close that failed
+        (a reader holding the database) may be tried again."""
+        self.flusher.stop()
+        if not self._metadata_written:
+            self.cursor.execute('INSERT INTO metadata(metadata_version, metadata) VALUES(?, ?)',
+                                (version, metadata))
+            self.conn.commit()
+            self._metadata_written = True
         self.conn.execute('PRAGMA optimize')
         # Back to a plain rollback-journal file: checkpoints the WAL and removes -wal/-shm, so
         # the closed bag is a single .db3 as rosbag2 writes it.
