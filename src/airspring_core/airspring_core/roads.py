@@ -71,23 +71,30 @@ class Road:
     def elevation(self, track: int, x) -> Tuple[np.ndarray, np.ndarray]:
         """Elevation [m] and slope [1] of ``track`` (0 left, 1 right) at distances ``x`` [m]."""
         x = np.asarray(x, dtype=float)
-        if np.any(x > self.length) or np.any(x < self.start):
+        self._on_road(x)
+        return self.tracks[track](x)
+
+    def _on_road(self, x: np.ndarray) -> None:
+        if x.size and (x.max() > self.length or x.min() < self.start):
             bad = x[(x > self.length) | (x < self.start)].flat[0]
             raise ValueError(f'road: a wheel at x = {bad:.6g} m is off the {self.kind} road, '
                              f'which runs from {self.start:.6g} m to {self.length:.6g} m')
-        return self.tracks[track](x)
 
     def wheel_input(self, t: float, tracks, leads) -> Tuple[np.ndarray, np.ndarray]:
-        """Road displacement [m] and velocity [m/s] under wheels on ``tracks`` (k,) at
-        ``leads`` (k,) [m] ahead of the rear axle, at time t [s]."""
+        """Road displacement [m] and velocity [m/s] under wheels on ``tracks`` (k,) (0 left,
+        1 right) at ``leads`` (k,) [m] ahead of the rear axle, at time t [s]."""
         tracks = np.asarray(tracks, dtype=int)
         x = self.speed * float(t) + np.asarray(leads, dtype=float)
+        self._on_road(x)
+        if self.tracks[0] is self.tracks[1]:  # (one profile under both: every wheel at once)
+            h, slope = self.tracks[0](x)
+            return h, self.speed * slope
         z = np.empty(x.shape)
         zdot = np.empty(x.shape)
         for track in (0, 1):
             on = tracks == track
             if on.any():
-                h, slope = self.elevation(track, x[on])
+                h, slope = self.tracks[track](x[on])
                 z[on] = h
                 zdot[on] = self.speed * slope
         return z, zdot

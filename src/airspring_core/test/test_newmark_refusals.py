@@ -13,6 +13,7 @@ from numpy.testing import assert_array_equal
 import pytest
 
 from airspring_core.schemes.newmark import AccuracyWarning, NewmarkScheme, NewmarkStepper
+from airspring_core.structure import Structure
 from airspring_core.structures import sdof
 
 from two_dof import C, K0, KT, M1, M2, load, two_dof
@@ -279,6 +280,36 @@ def test_the_two_dof_effective_mass_refusal_is_of_definiteness_not_of_a_diagonal
                 assert scheme.status == 'pending' and scheme.state.n == 0
             else:
                 assert scheme.commit([0.0]).k[0] == k and scheme.state.n == 1
+
+
+def test_a_tyre_stiffness_that_leaves_the_effective_mass_indefinite_is_refused_at_a_positive_tangent():
+    # The effective mass of a positive specimen tangent k is taken as positive definite without
+    # its eigenvalues only when M + dt/2 C + dt^2/4 K is. Here the wheel's own spring is so
+    # negative that it is not: with k = 1e4 N/m the wheel's diagonal entry of the effective
+    # mass is M2 + dt/2 C + dt^2/4 (KT' + k) = 40 + 1.5 + 2.5e-5 (-1.8e6 + 1e4) = -3.25 kg.
+    dt, kt_negative, k = 1e-2, -1.8e6, 1.0e4
+    structure = Structure(mass=np.diag([M1, M2]), damping=[[C, -C], [-C, C]],
+                          stiffness=[[0.0, 0.0], [0.0, kt_negative]], coupling=[[-1.0, 1.0]],
+                          load=load, dofs=('body', 'wheel'))
+    assert M2 + 0.5 * dt * C + 0.25 * dt * dt * (kt_negative + k) == pytest.approx(-3.25)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', AccuracyWarning)
+        scheme = NewmarkScheme(structure, dt, k_initial=[K0], stiffness_source='model',
+                               stiffness=lambda s: [k])
+        scheme.propose()
+        with pytest.raises(ValueError, match=r'^stiffness\(u\) = 10000.0 N/m at u = \S+ m '
+                           r'makes the effective mass M \+ dt/2 C \+ dt\^2/4 K non-positive$'):
+            scheme.commit([0.0])
+    assert scheme.status == 'pending' and scheme.state.n == 0
+    # The two-DOF structure itself, with every tangent of a positive range: all accepted, and
+    # each step's effective mass is positive definite (its Cholesky factor exists).
+    for k in (0.0, 1.0, 3.0e4, 1.0e7):
+        scheme = NewmarkScheme(two_dof(load), 1e-3, k_initial=[K0], stiffness_source='model',
+                               stiffness=lambda s, k=k: [k])
+        scheme.propose()
+        assert scheme.commit([0.0]).k[0] == k
+        np.linalg.cholesky(np.diag([M1, M2]) + 0.5e-3 * np.array([[C, -C], [-C, C]])
+                           + 0.25e-6 * np.array([[k, -k], [-k, KT + k]]))
 
 
 # --- the n-DOF scheme's arguments -----------------------------------------------------------

@@ -101,6 +101,12 @@ def test_profile_csv_gives_both_tracks_and_refuses_to_run_off_its_end(tmp_path):
     h, slope = road.elevation(1, np.array([1.0, 2.0]))
     np.testing.assert_allclose(h, -0.01 * np.sin([1.0, 2.0]), atol=1e-7)
     np.testing.assert_allclose(slope, -0.01 * np.cos([1.0, 2.0]), atol=1e-5)
+    # each wheel on its own track: x = 5 m/s * 0.2 s + lead = 3, 3, 1, 1 m
+    z, zdot = road.wheel_input(0.2, [0, 1, 0, 1], [2.0, 2.0, 0.0, 0.0])
+    sign = np.array([1.0, -1.0, 1.0, -1.0])
+    np.testing.assert_allclose(z, 0.01 * sign * np.sin([3.0, 3.0, 1.0, 1.0]), atol=1e-7)
+    np.testing.assert_allclose(zdot, 5.0 * 0.01 * sign * np.cos([3.0, 3.0, 1.0, 1.0]),
+                               atol=5e-5)
     with pytest.raises(ValueError, match='a wheel at x = 60 m is off the profile road, which '
                                          'runs from 0 m to 50 m'):
         road.wheel_input(12.0, [0], [0.0])

@@ -312,6 +312,12 @@ class NewmarkScheme:
         self.n_accuracy_warnings = 0
         self._dt_exceeded = False
         self._mass_floor = _mass_floor(self.mass, self.stiffness_matrix)
+        # M + dt/2 C + dt^2/4 K positive definite by a margin far beyond rounding (then so is
+        # the effective mass of every tangent k >= 0: _next_stiffness)
+        static = self.mass + 0.5 * self.dt * self.damping + \
+            0.25 * self.dt * self.dt * self.stiffness_matrix
+        self._static_effective_positive = self._one or bool(
+            np.linalg.eigvalsh(0.5 * (static + static.T)).min() > 1e-9 * np.abs(static).max())
         self.state = SchemeState(0, t0, u0, v0, a0, r0, k0)
         self._check_accuracy(self._current()[4])
 
@@ -463,6 +469,10 @@ class NewmarkScheme:
             bad = effective <= 0.0
         elif effective.shape == (1, 1):
             bad = effective[0, 0] <= 0.0
+        elif self._static_effective_positive and k1.min() >= 0.0:
+            # M + dt/2 C + dt^2/4 K is positive definite and L^T diag(k1) L, k1 >= 0, is
+            # positive semi-definite: so is their sum, without its eigenvalues.
+            bad = False
         else:
             bad = np.linalg.eigvalsh(0.5 * (effective + effective.T)).min() <= 0.0
         if bad:
