@@ -19,9 +19,9 @@ recorder's), in a temporary directory on the disk of the working directory:
   recorder's calls, end to end;
 - `BagWriter, no WAL flusher`: the same with its WAL flusher's thread asleep (it syncs the WAL
   every 20 ms, so that sqlite's checkpoint inside a commit finds it on the disk already).
-`--rest-us` spends that much CPU between two steps' commits, as the rest of a test's step does
-(the flusher's syncs then overlap a step's work; back to back, the commits wait for the disk
-anyway).
+`--rest-us` busy-waits that long between two steps, as the rest of a test's step keeps the CPU
+(the flusher's syncs then overlap a step's work). Per way it prints the median CPU and wall time
+a step (the wall time between the steps left out) and the longest step of each repeat.
 The last line is one JSON object with every figure (median of the repeats) and the load average.
 """
 
@@ -66,19 +66,20 @@ def _steps(steps: int, messages: int, size: int):
 def _timed(steps, run_step, after=None, rest_us: float = 0.0) -> dict:
     cpu = wall = 0.0
     t_wall = time.perf_counter()
-    done = 0
+    done, longest = 0, 0.0
     for rows in steps:
         done += 1
         if rest_us:
             until = time.perf_counter() + rest_us * 1e-6
             while time.perf_counter() < until:
                 pass
-        t = time.thread_time()
+        t, w = time.thread_time(), time.perf_counter()
         run_step(rows)
         cpu += time.thread_time() - t
+        longest = max(longest, time.perf_counter() - w)
     wall = time.perf_counter() - t_wall
     wall -= done * rest_us * 1e-6  # (the time between the commits)
-    out = {'cpu_us': cpu, 'wall_us': wall}
+    out = {'cpu_us': cpu, 'wall_us': wall, 'longest_ms': longest * 1e3}
     if after is not None:
         t = time.perf_counter()
         after()
@@ -147,13 +148,13 @@ def bag_writer(args, flusher: bool = True) -> dict:
               for name, type_name, spec in topology.RECORDED_TOPICS][:args.messages]
     flusher_class = bag_writer_module._WalFlusher
     with tempfile.TemporaryDirectory(prefix='bench-bag-', dir='.') as tmp:
-        defaults = flusher_class.__init__.__defaults__
+        period = flusher_class.PERIOD
         if not flusher:
-            flusher_class.__init__.__defaults__ = (1e9,)  # [s] its period: asleep
+            flusher_class.PERIOD = 1e9  # [s]: asleep
         try:
             writer = BagWriter(pathlib.Path(tmp) / 'bag')
         finally:
-            flusher_class.__init__.__defaults__ = defaults
+            flusher_class.PERIOD = period
 
         def step(rows):
             for (topic, type_name, q), (_, stamp, data) in zip(topics, rows):
@@ -177,7 +178,7 @@ def main(argv=None) -> int:
     ap.add_argument('--bytes', type=int, default=150, help='bytes per message (default 150)')
     ap.add_argument('--repeats', type=int, default=3)
     ap.add_argument('--rest-us', type=float, default=0.0,
-                    help='µs of CPU spent between two commits (default 0)')
+                    help='µs busy-waiting between two steps (wall clock, on the CPU; default 0)')
     args = ap.parse_args(argv)
     load = os.getloadavg()[0]
     print(f'bag commit: {args.steps} steps of {args.messages} messages of {args.bytes} B, '
@@ -192,10 +193,11 @@ def main(argv=None) -> int:
         cpu = statistics.median(r['cpu_us'] for r in runs[way]) / args.steps * 1e6
         wall = statistics.median(r['wall_us'] for r in runs[way]) / args.steps * 1e6
         close = statistics.median(r.get('close_ms', 0.0) for r in runs[way])
-        print(f'  {way:30s} {cpu:6.1f} µs CPU, {wall:6.1f} µs wall per step; close '
-              f'{close:.1f} ms', file=sys.stderr)
+        longest = [round(r['longest_ms'], 1) for r in runs[way]]
+        print(f'  {way:30s} {cpu:6.1f} µs CPU, {wall:6.1f} µs wall per step; longest step '
+              f'{min(longest)}-{max(longest)} ms; close {close:.1f} ms', file=sys.stderr)
         result[way] = {'cpu_us_per_step': round(cpu, 1), 'wall_us_per_step': round(wall, 1),
-                       'close_ms': round(close, 1)}
+                       'longest_step_ms': longest, 'close_ms': round(close, 1)}
     result['loadavg_end'] = os.getloadavg()[0]
     print(json.dumps(result))
     return 0

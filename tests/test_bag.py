@@ -156,17 +156,13 @@ def test_a_close_that_a_reader_made_fail_can_be_tried_again_and_writes_one_metad
     assert info.complete and sum(len(m) for m in info.topics.values()) == 1
 
 
-def _open_files() -> set:
-    return {os.readlink(f'/proc/self/fd/{fd}') for fd in os.listdir('/proc/self/fd')
-            if os.path.exists(f'/proc/self/fd/{fd}')}
-
-
 def test_the_wal_is_synced_on_a_thread_of_its_own_while_the_bag_is_open(tmp_path):
     bag = tmp_path / 'bag'
     writer = BagWriter(bag)
     flusher = writer._writer.storage.flusher
-    wal = str(bag / 'bag.db3-wal')
-    assert wal in _open_files()
+    wal = bag / 'bag.db3-wal'
+    # the flusher's own descriptor is of the WAL file itself (sqlite has another)
+    assert os.fstat(flusher._fd).st_ino == os.stat(wal).st_ino
     deadline = time.monotonic() + 10.0
     i = 0
     while flusher.syncs < 3 and time.monotonic() < deadline:
@@ -174,11 +170,18 @@ def test_the_wal_is_synced_on_a_thread_of_its_own_while_the_bag_is_open(tmp_path
         _one_command(writer, i)
         time.sleep(0.005)
     assert flusher.syncs >= 3  # (every 20 ms)
-    assert 'wal-flush bag.db3-wal' in {t.name for t in threading.enumerate()}
+    thread = flusher._thread
+    assert thread.is_alive() and thread in threading.enumerate()
     writer.close()
-    assert 'wal-flush bag.db3-wal' not in {t.name for t in threading.enumerate()}
-    assert wal not in _open_files()
+    assert not thread.is_alive() and not flusher.running
     assert sum(len(m) for m in read_bag(bag).topics.values()) == i
+
+
+def test_a_writer_whose_custom_data_is_refused_stops_its_wal_flusher(tmp_path):
+    before = set(threading.enumerate())
+    with pytest.raises(ValueError, match=r"custom_data must map str to str, got 'k': 1"):
+        BagWriter(tmp_path / 'bag', custom_data={'k': 1})
+    assert set(threading.enumerate()) == before
 
 KILLED_WRITER = r'''
 import os, signal, sys

@@ -75,8 +75,9 @@ class Road:
         return self.tracks[track](x)
 
     def _on_road(self, x: np.ndarray) -> None:
-        if x.size and (x.max() > self.length or x.min() < self.start):
-            bad = x[(x > self.length) | (x < self.start)].flat[0]
+        off = (x > self.length) | (x < self.start)
+        if off.any():
+            bad = x[off].flat[0]
             raise ValueError(f'road: a wheel at x = {bad:.6g} m is off the {self.kind} road, '
                              f'which runs from {self.start:.6g} m to {self.length:.6g} m')
 
@@ -84,11 +85,14 @@ class Road:
         """Road displacement [m] and velocity [m/s] under wheels on ``tracks`` (k,) (0 left,
         1 right) at ``leads`` (k,) [m] ahead of the rear axle, at time t [s]."""
         tracks = np.asarray(tracks, dtype=int)
+        if not ((tracks == 0) | (tracks == 1)).all():
+            raise ValueError(f'road: a wheel\'s track must be 0 (left) or 1 (right), got '
+                             f'{tracks.tolist()}')
         x = self.speed * float(t) + np.asarray(leads, dtype=float)
         self._on_road(x)
         if self.tracks[0] is self.tracks[1]:  # (one profile under both: every wheel at once)
             h, slope = self.tracks[0](x)
-            return h, self.speed * slope
+            return np.asarray(h, dtype=float), self.speed * np.asarray(slope, dtype=float)
         z = np.empty(x.shape)
         zdot = np.empty(x.shape)
         for track in (0, 1):

@@ -83,6 +83,29 @@ def test_cosine_bump_height_length_and_rear_delay():
     assert zdot_half[0] == pytest.approx(0.02 * 2.0 * math.pi / 0.5 * 10.0, rel=1e-12)
 
 
+@pytest.mark.parametrize('kind', ['bump', 'sine', 'flat', 'iso8608'])
+def test_wheel_input_is_each_wheel_s_track_elevation_bit_for_bit(kind):
+    road = make_road({'road': kind, 'bump_start': 3.0, 'bump_length': 0.5, 'speed': 10.0,
+                      'road_frequency': 2.0, 'road_amplitude': 0.01})
+    tracks, leads = [0, 1, 0, 1], np.array([2.7, 2.7, 0.0, 0.0])
+    for t in np.linspace(0.0, 1.0, 101):
+        z, zdot = road.wheel_input(t, tracks, leads)
+        for j, track in enumerate(tracks):
+            h, slope = road.elevation(track, np.array([10.0 * t + leads[j]]))
+            assert z[j] == h[0] and zdot[j] == 10.0 * slope[0]
+    with pytest.raises(ValueError, match=r"^road: a wheel's track must be 0 \(left\) or 1 "
+                                         r"\(right\), got \[0, 2\]$"):
+        road.wheel_input(0.1, [0, 2], [0.0, 0.0])
+
+
+def test_a_wheel_off_a_profile_road_is_refused_beside_a_wheel_at_nan(tmp_path):
+    path = tmp_path / 'road.csv'
+    path.write_text(''.join(f'{a},0.0,0.0\n' for a in range(51)))
+    road = make_road({'road': 'profile', 'road_profile': str(path), 'speed': 5.0})
+    with pytest.raises(ValueError, match='a wheel at x = 60 m is off the profile road'):
+        road.wheel_input(12.0, [0, 0], [math.nan, 0.0])
+
+
 def test_sine_road_is_a_sine_of_the_road_frequency_in_time():
     road = make_road({'road': 'sine', 'road_amplitude': 0.01, 'road_frequency': 2.0,
                       'speed': 15.0})

@@ -156,7 +156,18 @@ def _predict_acceleration(mass, damping, dt, k, force, r, v, a, ops=_Elementwise
     h = 0.5 * dt
     q = 0.25 * dt * dt
     rhs = force - r - ops.apply(damping + dt * k, v) - ops.apply(h * damping + q * k, a)
-    return ops.solve(mass + h * damping + q * k, rhs)
+    return ops.solve(_effective_mass(mass, damping, dt, k), rhs)
+
+
+def _effective_mass(mass, damping, dt, stiffness):
+    '''M + dt/2 C + dt^2/4 K of the trapezoidal rule (matrices, or floats on the scalar path).'''
+    return mass + 0.5 * dt * damping + 0.25 * dt * dt * stiffness
+
+
+def _positive_definite(matrix, margin: float = 0.0) -> bool:
+    '''True when every eigenvalue of the symmetric part of ``matrix`` (n, n) exceeds
+    ``margin``.'''
+    return bool(np.linalg.eigvalsh(0.5 * (matrix + matrix.T)).min() > margin)
 
 
 def _restoring(stiffness, coupling_t, u, r, ops=_Elementwise):
@@ -312,12 +323,11 @@ class NewmarkScheme:
         self.n_accuracy_warnings = 0
         self._dt_exceeded = False
         self._mass_floor = _mass_floor(self.mass, self.stiffness_matrix)
-        # M + dt/2 C + dt^2/4 K positive definite by a margin far beyond rounding (then so is
-        # the effective mass of every tangent k >= 0: _next_stiffness)
-        static = self.mass + 0.5 * self.dt * self.damping + \
-            0.25 * self.dt * self.dt * self.stiffness_matrix
-        self._static_effective_positive = self._one or bool(
-            np.linalg.eigvalsh(0.5 * (static + static.T)).min() > 1e-9 * np.abs(static).max())
+        # M + dt/2 C + dt^2/4 K positive definite by a margin far beyond rounding: then so is
+        # the effective mass of every tangent k >= 0 (_next_stiffness)
+        static = _effective_mass(self.mass, self.damping, self.dt, self.stiffness_matrix)
+        self._static_effective_positive = self._one or _positive_definite(
+            static, 1e-9 * np.abs(static).max())
         self.state = SchemeState(0, t0, u0, v0, a0, r0, k0)
         self._check_accuracy(self._current()[4])
 
@@ -463,18 +473,17 @@ class NewmarkScheme:
         size = self.structure.n_specimens
         k1 = self._vector(finite_array('stiffness(u)', self.stiffness(self._array(s1)), 'N/m',
                                        (size,)))
-        effective = self._m + 0.5 * self.dt * self._c + 0.25 * self.dt * self.dt * \
-            self._tangent(k1)
+        effective = _effective_mass(self._m, self._c, self.dt, self._tangent(k1))
         if self._one:
             bad = effective <= 0.0
         elif effective.shape == (1, 1):
             bad = effective[0, 0] <= 0.0
-        elif self._static_effective_positive and k1.min() >= 0.0:
+        elif self._static_effective_positive and np.all(k1 >= 0.0):
             # M + dt/2 C + dt^2/4 K is positive definite and L^T diag(k1) L, k1 >= 0, is
             # positive semi-definite: so is their sum, without its eigenvalues.
             bad = False
         else:
-            bad = np.linalg.eigvalsh(0.5 * (effective + effective.T)).min() <= 0.0
+            bad = not _positive_definite(effective)
         if bad:
             raise ValueError(
                 f'stiffness(u) = {_text(k1)} N/m at u = {_text(s1)} m makes the effective mass '

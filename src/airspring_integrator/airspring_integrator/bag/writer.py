@@ -29,24 +29,25 @@ CUSTOM_TABLE = 'airspring_custom_data'
 
 
 class _WalFlusher:
-    """Writes a WAL file's data to the disk every `period` seconds, on a thread of its own.
+    """Writes a WAL file's data to the disk every `PERIOD` seconds, on a thread of its own.
 
     In WAL mode with `synchronous=NORMAL` a commit writes no data to the disk; the checkpoint
     that sqlite runs inside a commit every 1,000 pages (about 280 steps of a test) first syncs
-    the WAL, everything written since the last one, and the committing thread waits for it
-    (13-15 ms on this project's machine, bench/bag_commit.py). Synced here beforehand, most of
-    it is on the disk already when the checkpoint comes. The sync only moves data to the disk
-    sooner: what a commit or a checkpoint guarantees, and when, is as without it.
+    the WAL, everything written since the last one, and the committing thread waits for it.
+    Synced here beforehand, most of it is on the disk already when the checkpoint comes: 90
+    against 111 µs of wall time a step (`python bench/bag_commit.py --rest-us 400`). The sync
+    only moves data to the disk sooner: what a commit or a checkpoint guarantees, and when, is
+    as without it.
     """
 
-    PERIOD = 0.02  # [s]
+    PERIOD = 0.02  # [s] (read when a flusher starts)
 
-    def __init__(self, wal: pathlib.Path, period: float = PERIOD) -> None:
-        self._fd = os.open(wal, os.O_RDONLY)
+    def __init__(self, wal: pathlib.Path) -> None:
+        self._fd = os.open(wal, os.O_RDONLY | os.O_CLOEXEC)
         self._stop = threading.Event()
         self.syncs = 0
-        self._thread = threading.Thread(target=self._run, args=(period,), daemon=True,
-                                        name=f'wal-flush {wal.name}')
+        self._thread = threading.Thread(target=self._run, args=(self.PERIOD,), daemon=True,
+                                        name=f'wal-flush {wal}')
         self._thread.start()
 
     def _run(self, period: float) -> None:
@@ -56,6 +57,10 @@ class _WalFlusher:
             except OSError:
                 return  # the commit's own checkpoint syncs as without this thread
             self.syncs += 1
+
+    @property
+    def running(self) -> bool:
+        return self._fd is not None
 
     def stop(self) -> None:
         """Stop the thread and close the file; idempotent."""
@@ -72,15 +77,16 @@ class _KillSafeSqlite3Writer(Sqlite3Writer):
 
     def __init__(self, path: pathlib.Path, compression) -> None:
         super().__init__(path, compression)
-        self.conn.execute('PRAGMA journal_mode=WAL')
+        self.flusher = None
+        mode = self.conn.execute('PRAGMA journal_mode=WAL').fetchone()[0]
         # NORMAL in WAL mode: a process crash loses nothing committed; a power cut may lose the
         # last commits but never corrupts the database.
         self.conn.execute('PRAGMA synchronous=NORMAL')
         self.conn.execute(
             f'CREATE TABLE {CUSTOM_TABLE}(key TEXT PRIMARY KEY, value TEXT NOT NULL)')
         self.conn.commit()
-        self.flusher = _WalFlusher(self.path.with_name(self.path.name + '-wal'))
-        self._metadata_written = False
+        if str(mode).lower() == 'wal':  # (a file system without WAL keeps sqlite's journal)
+            self.flusher = _WalFlusher(self.path.with_name(self.path.name + '-wal'))
 
     def add_connection(self, connection, offered_qos_profiles: str) -> None:
         super().add_connection(connection, offered_qos_profiles)
@@ -103,20 +109,31 @@ class _KillSafeSqlite3Writer(Sqlite3Writer):
         self.conn.execute(f'INSERT OR REPLACE INTO {CUSTOM_TABLE} VALUES(?, ?)', (key, value))
         self.conn.commit()
 
+    def _stop_flusher(self) -> None:
+        if self.flusher is not None:
+            self.flusher.stop()
+
     def close(self, version: int, metadata: str) -> None:
-        """Write the metadata row once, and leave a single .db3 file; a close that failed
-        (a reader holding the database) may be tried again."""
-        self.flusher.stop()
-        if not self._metadata_written:
+        """Write the metadata row, and leave a single .db3 file. A close that failed (a reader
+        holding the database) may be tried again: each try replaces the row."""
+        self._stop_flusher()
+        try:
+            self.cursor.execute('DELETE FROM metadata')
             self.cursor.execute('INSERT INTO metadata(metadata_version, metadata) VALUES(?, ?)',
                                 (version, metadata))
             self.conn.commit()
-            self._metadata_written = True
+        except BaseException:
+            self.conn.rollback()
+            raise
         self.conn.execute('PRAGMA optimize')
         # Back to a plain rollback-journal file: checkpoints the WAL and removes -wal/-shm, so
         # the closed bag is a single .db3 as rosbag2 writes it.
         self.conn.execute('PRAGMA journal_mode=DELETE')
         self.conn.close()
+
+    def abort(self) -> None:
+        self._stop_flusher()
+        super().abort()
 
 
 class _Writer(Writer):
@@ -156,8 +173,12 @@ class BagWriter:
         self._rows = [] if isinstance(self._writer.storage, _KillSafeSqlite3Writer) else None
         self.message_count = 0
         self.committed_count = 0
-        for key, value in (custom_data or {}).items():
-            self.set_custom_data(key, value)
+        try:
+            for key, value in (custom_data or {}).items():
+                self.set_custom_data(key, value)
+        except BaseException:
+            self._writer.abort()  # (the database stays, as a bag without metadata)
+            raise
 
     def set_custom_data(self, key: str, value: str) -> None:
         """Set one custom_data entry (strings only); persisted at once with sqlite3."""
