@@ -136,6 +136,13 @@ def test_the_monitor_reports_itself_only_once_its_lifecycle_watches_have_matched
                     executor.spin_once(timeout_sec=0.025)
             spin(2.0)  # no rig yet: nothing to watch, no report
             assert topology.MONITOR not in reports, reports
+            # A stranger's writer of the rig's transition events (this probe node) is matched,
+            # but it is not the rig's: still no report.
+            from lifecycle_msgs.msg import TransitionEvent
+            node.create_publisher(TransitionEvent, '/rig/transition_event', 10)
+            spin(2.0)
+            assert monitor._watches[0][0].get_publisher_count() == 1
+            assert topology.MONITOR not in reports, reports
             with open(tmp_path / 'rig.log', 'w') as log:
                 rig = NodeProcess('airspring_rig_sim', 'rig',
                                   ros_args=['--params-file', str(case)], log=log)

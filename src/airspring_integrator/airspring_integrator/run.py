@@ -431,7 +431,9 @@ class _Monitor:
         # operator's Ctrl-C to land in: run's SIGINT handler raises there.)
         self._match_report = None
         self._report = lambda: MatchReport(self.node, topology.MATCH_REPORT, period=None)
-        self._watches = []  # the lifecycle transition-event subscriptions (watch_lifecycle)
+        # the lifecycle transition-event subscriptions, each with the (namespace, name) of the
+        # node whose events it watches (watch_lifecycle)
+        self._watches = []
         self._abort = self.node.create_client(Trigger, 'abort_test')
         self._status_pub = None
         self._request_pub = None
@@ -450,7 +452,10 @@ class _Monitor:
         'fl/pressure_controller']}) one of whose nodes leaves the active state during the test, from the nodes'
         lifecycle transition events. A stranger's event can only mark a process held: its
         restart then waits for the operator. This monitor reports itself to the integrator (which
-        starts the test only then) once each of these subscriptions has matched a writer."""
+        starts the test only then) once each of these subscriptions has matched a writer and
+        the graph has a writer of that node on its topic (a stranger's writer alone is not
+        enough; a stranger's beside the node's not yet matched, for the moment between the
+        graph's news of the node and the match, is)."""
         from lifecycle_msgs.msg import State, TransitionEvent
 
         def watch(label):
@@ -461,8 +466,18 @@ class _Monitor:
             return on_event
         for label, nodes in processes.items():
             for node in nodes:  # (rcl_lifecycle's writer: reliable, volatile, depth 10)
-                self._watches.append(self.node.create_subscription(
-                    TransitionEvent, f'{node}/transition_event', watch(label), 10))
+                namespace, _, name = node.rpartition('/')
+                self._watches.append((self.node.create_subscription(
+                    TransitionEvent, f'{node}/transition_event', watch(label), 10),
+                    ('/' + namespace, name)))
+
+    def _watches_matched(self) -> bool:
+        for subscription, writer in self._watches:
+            if not subscription.get_publisher_count() or writer not in {
+                    (info.node_namespace, info.node_name) for info in
+                    self.node.get_publishers_info_by_topic(subscription.topic_name)}:
+                return False
+        return True
 
     def _on_status(self, data: bytes) -> None:
         if status_stamp_ns(data) == 0:
@@ -519,7 +534,7 @@ class _Monitor:
         self._abort_published_at = time.monotonic()
 
     def spin(self, seconds: float) -> None:
-        if self._match_report is None and all(w.get_publisher_count() for w in self._watches):
+        if self._match_report is None and self._watches_matched():
             self._match_report = self._report()  # (published at once)
         self.executor.spin_once(timeout_sec=seconds)
         if self._abort_reason is not None and (

@@ -103,8 +103,11 @@ def test_a_type_that_is_not_flat_falls_back_to_rclpys_serialization():
     from std_msgs.msg import Byte, Float64MultiArray  # a layout and a sequence; an octet (bytes)
     from std_msgs.msg import Empty
     assert cdr.encoder(Float64MultiArray) is None and cdr.encoder(Byte) is None
-    assert cdr.encoder(Empty) is None and cdr.serializer(Empty)(Empty()) == \
-        serialize_message(Empty())
+    # (rclpy's own bytes of an Empty: its one member byte, then padding that rclpy leaves as it
+    # finds it in memory, so two serializations need not be equal byte for byte)
+    assert cdr.encoder(Empty) is None and cdr.serializer(Empty) is serialize_message
+    ours = cdr.serializer(Empty)(Empty())
+    assert ours[:5] == b'\x00\x01\x00\x00\x00' and deserialize_message(ours, Empty) == Empty()
     assert cdr.serializer(Float64MultiArray) is serialize_message
     msg = Float64MultiArray(data=[1.0, 2.0])
     assert deserialize_message(cdr.serializer(Float64MultiArray)(msg),
