@@ -140,9 +140,13 @@ def test_the_monitor_reports_itself_only_once_its_lifecycle_watches_have_matched
             # but it is not the rig's: still no report.
             from lifecycle_msgs.msg import TransitionEvent
             node.create_publisher(TransitionEvent, '/rig/transition_event', 10)
-            spin(2.0)
-            assert monitor._watches[0][0].get_publisher_count() == 1
+            for _ in range(200):  # at most 10 s for the match
+                spin(0.05)
+                if monitor._watches[0][0].get_publisher_count():
+                    break
+            spin(1.0)  # (time for a report, had the match been enough)
             assert topology.MONITOR not in reports, reports
+            assert monitor._watches[0][0].get_publisher_count() == 1
             with open(tmp_path / 'rig.log', 'w') as log:
                 rig = NodeProcess('airspring_rig_sim', 'rig',
                                   ros_args=['--params-file', str(case)], log=log)

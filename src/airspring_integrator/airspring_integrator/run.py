@@ -469,7 +469,7 @@ class _Monitor:
                 namespace, _, name = node.rpartition('/')
                 self._watches.append((self.node.create_subscription(
                     TransitionEvent, f'{node}/transition_event', watch(label), 10),
-                    ('/' + namespace, name)))
+                    ('/' + namespace.strip('/'), name)))
 
     def _watches_matched(self) -> bool:
         for subscription, writer in self._watches:
